@@ -1,0 +1,38 @@
+# The root of pact's config tree. Every stage (python -m pact.<verb>) composes this file.
+# One folder per concern; presets size the whole pipeline; +exp=... picks a condition.
+defaults:
+  - config_schema          # typed schema (pact/config.py): bad overrides fail before a run starts
+  - paths: default
+  - hydra: default
+  - data: default
+  - sim: default
+  - human: v1
+  - controller: adaptive
+  - model: cvae
+  - trainer: default
+  - logger: wandb
+  - eval: default
+  - preset: small          # smoke | small | paper
+  - _self_
+
+seed: 0
+# An exported policy directory for calibrate/eval, or a scripted policy (expert, hold, wrong).
+policy: null
+exp_name: none
+
+calibrate:
+  num_episodes: 10          # paper: 10 validation trials
+  min_margin: 0.10          # subtracted from the mean of per-trial minima
+  max_margin: 0.40          # subtracted from the mean of per-trial maxima
+
+report:
+  sweep: null               # a multirun dir to aggregate instead of the pipeline's outputs
+  video: true
+
+pipeline:
+  stages: [collect, train_proposed, train_factr, calibrate, eval_proposed, eval_ablation, eval_factr, report]
+
+bench:
+  repeats: 20
+  warmup: 3
+  sizes: [smoke, small, paper]

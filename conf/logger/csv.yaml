@@ -1,0 +1,5 @@
+kind: csv
+project: pact
+mode: offline
+dir: ${paths.output_dir}/logs
+tags: []
