@@ -1,0 +1,151 @@
+"""``python -m pact.calibrate policy=<dir>``: sigma_min / sigma_max from validation trials.
+
+The paper runs the policy offline over 10 validation trials (never seen in training), records the
+EMA-smoothed action-deviation signal sigma_EMA at every inference event (every 4 observation
+steps, M = 10 samples), and sets sigma_min = mean of per-trial minima x (1 - 0.10),
+sigma_max = mean of per-trial maxima x (1 - 0.40). The result, with every per-trial trace, goes to
+``calibration.json`` beside the policy; eval reads it.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig
+
+from pact.cli import PactError, entry_point
+from pact.control.deviation import ActionDeviationSignal, calibrate_thresholds
+from pact.layout import resolve_policy_path
+from pact.utils import atomic_write_json, config_hash, git_commit, read_json, seed_everything
+
+log = logging.getLogger(__name__)
+CALIBRATION_NAME = "calibration.json"
+PAPER_THRESHOLDS = {"sigma_min": 0.061, "sigma_max": 0.216}
+
+
+def select_validation_episodes(manifest: dict[str, Any], count: int) -> list[dict[str, Any]]:
+    """``count`` validation episodes, taken round-robin over (stiffness, direction) conditions.
+
+    Round-robin keeps every direction represented even when fewer than all 20 are used.
+    """
+    by_condition: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for entry in manifest["episodes"]:
+        if entry["split"] == "val":
+            by_condition[(entry["stiffness"], entry["direction"])].append(entry)
+    if not by_condition:
+        raise PactError("the dataset manifest lists no validation episodes to calibrate on")
+    queues = [by_condition[key] for key in sorted(by_condition)]
+    chosen: list[dict[str, Any]] = []
+    while len(chosen) < count and any(queues):
+        for queue in queues:
+            if queue and len(chosen) < count:
+                chosen.append(queue.pop(0))
+    return chosen
+
+
+def sigma_ema_trace(policy, record: dict[str, np.ndarray], controller: DictConfig,
+                    rng_seed: int) -> list[float]:
+    """sigma_EMA after each inference event of one recorded episode, as the runtime computes it."""
+    import torch
+
+    generator = torch.Generator().manual_seed(rng_seed)
+    signal = ActionDeviationSignal(
+        gamma=float(controller.gamma), w_start=float(controller.w_start),
+        w_end=float(controller.w_end), eps=float(controller.eps),
+    )
+    trace = []
+    for t in range(0, len(record["external_torque"]), int(controller.inference_every)):
+        chunks = policy.sample(record["image"][t], record["external_torque"][t],
+                               num_samples=int(controller.num_samples), generator=generator)
+        signal.update(chunks)
+        trace.append(float(signal.sigma_ema))
+    return trace
+
+
+def calibration_hash(cfg: DictConfig, policy_path: Path) -> str:
+    policy_config = read_json(policy_path / "config.json", "policy config")
+    keys = ("gamma", "w_start", "w_end", "eps", "num_samples", "inference_every")
+    return config_hash(policy_config, {k: cfg.controller[k] for k in keys}, cfg.calibrate,
+                       cfg.data.name, cfg.seed)
+
+
+def run(cfg: DictConfig) -> Path:
+    from pact.data import load_episode, read_manifest, store_dir_of
+    from pact.model import load_policy
+
+    if cfg.controller.kind != "adaptive":
+        raise PactError(f"calibrate needs the adaptive controller's settings, got "
+                        f"controller={cfg.controller.name}; use +exp=proposed")
+    seed_everything(int(cfg.seed))
+    policy_path = resolve_policy_path(cfg, "cvae")
+    out_path = policy_path / CALIBRATION_NAME
+    digest = calibration_hash(cfg, policy_path)
+    if out_path.exists():
+        previous = read_json(out_path, "calibration")
+        if previous.get("config_hash") == digest:
+            log.info("calibration up to date: %s", out_path)
+            print(f"calibration: {out_path}")
+            return out_path
+
+    policy = load_policy(policy_path)
+    if not policy.is_stochastic:
+        raise PactError(f"{policy_path}: calibration needs a stochastic (CVAE) policy")
+    store = store_dir_of(cfg)
+    manifest = read_manifest(store)
+    episodes = select_validation_episodes(manifest, int(cfg.calibrate.num_episodes))
+    traces: dict[str, list[float]] = {}
+    for i, entry in enumerate(episodes):
+        record, _ = load_episode(store / entry["file"], context=f"manifest entry {entry['file']}")
+        traces[entry["file"]] = sigma_ema_trace(policy, record, cfg.controller,
+                                                rng_seed=int(cfg.seed) * 1000 + i)
+        log.info("calibration trace %s: min %.4f max %.4f", entry["file"],
+                 min(traces[entry["file"]]), max(traces[entry["file"]]))
+    try:
+        sigma_min, sigma_max = calibrate_thresholds(
+            list(traces.values()), float(cfg.calibrate.min_margin), float(cfg.calibrate.max_margin)
+        )
+    except ValueError as err:
+        raise PactError(f"calibration of {policy_path} failed: {err}") from None
+    result = {
+        "sigma_min": sigma_min,
+        "sigma_max": sigma_max,
+        "min_margin": float(cfg.calibrate.min_margin),
+        "max_margin": float(cfg.calibrate.max_margin),
+        "per_trial_min": {k: min(v) for k, v in traces.items()},
+        "per_trial_max": {k: max(v) for k, v in traces.items()},
+        "episodes": list(traces),
+        "traces": traces,
+        "paper": PAPER_THRESHOLDS,
+        "dataset": str(store),
+        "config_hash": digest,
+        "commit": git_commit(),
+    }
+    atomic_write_json(out_path, result)
+    print(f"sigma_min={sigma_min:.4f} sigma_max={sigma_max:.4f} "
+          f"(paper {PAPER_THRESHOLDS['sigma_min']} / {PAPER_THRESHOLDS['sigma_max']})")
+    print(f"calibration: {out_path}")
+    return out_path
+
+
+def load_calibration(policy_path: Path) -> dict[str, Any]:
+    """calibration.json beside a policy, checked: finite thresholds with sigma_max > sigma_min."""
+    path = Path(policy_path) / CALIBRATION_NAME
+    data = read_json(path, "calibration")
+    try:
+        sigma_min, sigma_max = float(data["sigma_min"]), float(data["sigma_max"])
+    except (KeyError, TypeError, ValueError) as err:
+        raise PactError(f"{path}: needs numeric sigma_min and sigma_max ({err})") from None
+    if not (np.isfinite(sigma_min) and np.isfinite(sigma_max) and sigma_max > sigma_min >= 0):
+        raise PactError(f"{path}: sigma_min={sigma_min}, sigma_max={sigma_max} are not a valid "
+                        "range (need 0 <= sigma_min < sigma_max)")
+    return data
+
+
+main = entry_point(run)
+
+if __name__ == "__main__":
+    main()

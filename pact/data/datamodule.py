@@ -1,0 +1,267 @@
+"""Serving the episode store to training: samples (image, torque, action chunk, padding mask).
+
+One sample is one (episode, t) of a split:
+
+    image            (3, S, S) float32 in [0, 1]   frame t resized to model.image_size (+ augment)
+    external_torque  (7,) float32                  z-scored tau_ext at t
+    action           (k+1, 7) float32              z-scored joint_target[t : t + k + 1]
+    action_is_pad    (k+1,) bool                   True past the episode end (masked from the loss)
+
+Past the end the chunk repeats the last action, so padded rows are plausible values even before
+the mask removes them. z-scores use the training split's ``stats.json`` (pact.data.stats).
+
+The low-dimensional arrays of every episode are read when a split opens (a few hundred kB per
+episode); frames are decoded on demand from the episode's zip, with one open file per
+DataLoader worker process. ``data.cache_in_ram`` decodes and resizes every frame once instead
+(S*S*3 bytes per frame), which keeps CPU training on small stores fast.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import lightning.pytorch as pl
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+from torch.utils.data import DataLoader, Dataset
+
+from pact.data.augment import AugmentConfig, augment_image
+from pact.data.episode_file import DatasetError, EpisodeReader, sha256_file
+from pact.data.manifest import (
+    SPLITS,
+    STATS_NAME,
+    describe_entry,
+    read_manifest,
+    store_dir_of,
+)
+from pact.data.stats import NormStats
+from pact.data.transforms import image_to_chw_float, resize_image
+
+
+def load_store_stats(store_dir: Path) -> NormStats:
+    """``stats.json`` of a store, with errors that name the file."""
+    path = Path(store_dir) / STATS_NAME
+    try:
+        return NormStats.load(path)
+    except (FileNotFoundError, ValueError) as err:
+        raise DatasetError(str(err)) from None
+
+
+def read_complete_manifest(store_dir: Path) -> dict[str, Any]:
+    """The store's manifest, refused while collection has not finished."""
+    manifest = read_manifest(store_dir)
+    if not manifest["complete"]:
+        raise DatasetError(
+            f"{Path(store_dir)}: the store is incomplete ({len(manifest['episodes'])} of "
+            f"{manifest['planned_episodes']} episodes); re-run python -m pact.collect"
+        )
+    return manifest
+
+
+class EpisodeDataset(Dataset):
+    """Every (episode, t) of one split of a store.
+
+    store_dir: the store (manifest.json, stats.json, episodes). split: "train" or "val".
+    chunk_size: k + 1 action steps per sample. image_size: the model's square input size S.
+    augment: training augmentation (None or disabled for val). stats: z-score statistics
+    (default: the store's stats.json; pass a checkpoint's to evaluate with its statistics).
+    """
+
+    def __init__(
+        self,
+        store_dir: Path,
+        split: str,
+        chunk_size: int,
+        image_size: int,
+        augment: AugmentConfig | None = None,
+        stats: NormStats | None = None,
+        cache_in_ram: bool = False,
+        verify_checksums: bool = True,
+    ):
+        if split not in SPLITS:
+            raise ValueError(f"split must be one of {list(SPLITS)}, got {split!r}")
+        if chunk_size < 1 or image_size < 1:
+            raise ValueError(
+                f"chunk_size ({chunk_size}) and image_size ({image_size}) must be >= 1"
+            )
+        self.store_dir = Path(store_dir)
+        self.split = split
+        self.chunk_size = int(chunk_size)
+        self.image_size = int(image_size)
+        self.augment = augment or AugmentConfig(enabled=False)
+        manifest = read_complete_manifest(self.store_dir)
+        self.entries = [e for e in manifest["episodes"] if e["split"] == split]
+        if not self.entries:
+            raise DatasetError(f"{self.store_dir}: the manifest has no {split!r} episodes")
+        self.stats = stats if stats is not None else load_store_stats(self.store_dir)
+
+        # Normalised low-dimensional arrays of every episode: (T, 7) each.
+        self.actions: list[np.ndarray] = []
+        self.torques: list[np.ndarray] = []
+        self.frames: list[np.ndarray] | None = [] if cache_in_ram else None
+        for entry in self.entries:
+            path = self.episode_path(entry)
+            if not path.is_file():
+                raise DatasetError(f"{path}: episode file is missing ({describe_entry(entry)})")
+            if verify_checksums and sha256_file(path) != entry["sha256"]:
+                raise DatasetError(
+                    f"{path}: sha256 does not match the manifest, the file was changed or "
+                    f"damaged ({describe_entry(entry)})"
+                )
+            with EpisodeReader(path, describe_entry(entry)) as reader:
+                if reader.length != entry["length"]:
+                    raise DatasetError(
+                        f"{path}: {reader.length} steps but the manifest says {entry['length']}"
+                    )
+                action = reader.array("joint_target")
+                torque = reader.array("external_torque")
+                self._check_dims(action, torque, path)
+                self.actions.append(self.stats.normalize_action(action).astype(np.float32))
+                self.torques.append(self.stats.normalize_torque(torque).astype(np.float32))
+                if self.frames is not None:
+                    frames = [reader.frame(t) for t in range(reader.length)]
+                    self.frames.append(np.stack([resize_image(f, self.image_size) for f in frames]))
+        lengths = np.array([len(a) for a in self.actions])
+        self._starts = np.concatenate([[0], np.cumsum(lengths)])  # sample index of each episode
+        self._readers: dict[int, EpisodeReader] = {}
+        self._reader_pid = os.getpid()
+
+    def _check_dims(self, action: np.ndarray, torque: np.ndarray, path: Path) -> None:
+        if action.shape[1] != self.stats.action_mean.shape[0]:
+            raise DatasetError(f"{path}: action dim {action.shape[1]} but stats have "
+                               f"{self.stats.action_mean.shape[0]}")
+        if torque.shape[1] != self.stats.torque_mean.shape[0]:
+            raise DatasetError(f"{path}: torque dim {torque.shape[1]} but stats have "
+                               f"{self.stats.torque_mean.shape[0]}")
+
+    def episode_path(self, entry: dict[str, Any]) -> Path:
+        return self.store_dir / entry["file"]
+
+    def __len__(self) -> int:
+        return int(self._starts[-1])
+
+    def locate(self, index: int) -> tuple[int, int]:
+        """Sample index -> (episode number within the split, step t)."""
+        if not 0 <= index < len(self):
+            raise IndexError(f"sample {index} outside 0..{len(self) - 1}")
+        episode = int(np.searchsorted(self._starts, index, side="right") - 1)
+        return episode, int(index - self._starts[episode])
+
+    def _reader(self, episode: int) -> EpisodeReader:
+        # A forked worker must not share the parent's file offsets: reopen in each process.
+        if self._reader_pid != os.getpid():
+            self._readers, self._reader_pid = {}, os.getpid()
+        reader = self._readers.get(episode)
+        if reader is None:
+            entry = self.entries[episode]
+            reader = EpisodeReader(self.episode_path(entry), describe_entry(entry))
+            self._readers[episode] = reader
+        return reader
+
+    def image(self, episode: int, t: int) -> np.ndarray:
+        """(S, S, 3) uint8, resized to the model's size, before augmentation."""
+        if self.frames is not None:
+            return self.frames[episode][t]
+        return resize_image(self._reader(episode).frame(t), self.image_size)
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        episode, t = self.locate(index)
+        image = augment_image(self.image(episode, t), self.augment)
+        actions = self.actions[episode]
+        steps = np.arange(t, t + self.chunk_size)
+        is_pad = steps >= len(actions)
+        chunk = actions[np.minimum(steps, len(actions) - 1)]  # pad: repeat the last action
+        return {
+            "image": torch.from_numpy(np.ascontiguousarray(image_to_chw_float(image))),
+            "external_torque": torch.from_numpy(self.torques[episode][t].copy()),
+            "action": torch.from_numpy(chunk),
+            "action_is_pad": torch.from_numpy(is_pad),
+        }
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["_readers"] = {}  # open files do not travel to spawned workers
+        return state
+
+    def close(self) -> None:
+        for reader in self._readers.values():
+            reader.close()
+        self._readers = {}
+
+
+def _select(cfg: DictConfig, key: str, default: Any = None, required: bool = True) -> Any:
+    value = OmegaConf.select(cfg, key, default=default)
+    if value is None and required:
+        raise DatasetError(f"config key {key!r} is required to build the data module")
+    return value
+
+
+class EpisodeDataModule(pl.LightningDataModule):
+    """Train/val loaders of the store ``${paths.data_dir}/<data.name>``.
+
+    Reads cfg.data (name, augment, cache_in_ram, verify_checksums), cfg.model.image_size,
+    cfg.model.chunk_size (k + 1), cfg.trainer.batch_size and cfg.trainer.num_workers (default 0),
+    cfg.paths. ``.stats`` (the training split's NormStats) is available right after construction,
+    so a model can be built with it before ``setup``.
+    """
+
+    def __init__(self, cfg: DictConfig):
+        super().__init__()
+        self.store_dir = store_dir_of(cfg)
+        self.image_size = int(_select(cfg, "model.image_size"))
+        self.chunk_size = int(_select(cfg, "model.chunk_size"))
+        self.batch_size = int(_select(cfg, "trainer.batch_size"))
+        self.num_workers = int(_select(cfg, "trainer.num_workers", default=0))
+        augment_cfg = _select(cfg, "data.augment", required=False)
+        if augment_cfg is not None:
+            augment_cfg = OmegaConf.to_container(augment_cfg, resolve=True)
+        try:
+            self.augment = AugmentConfig.from_mapping(augment_cfg)
+        except (TypeError, ValueError) as err:
+            raise DatasetError(str(err)) from None
+        self.cache_in_ram = bool(_select(cfg, "data.cache_in_ram", default=False, required=False))
+        self.verify_checksums = bool(
+            _select(cfg, "data.verify_checksums", default=True, required=False)
+        )
+        read_complete_manifest(self.store_dir)  # fail early, naming the file, if unusable
+        self.stats = load_store_stats(self.store_dir)
+        self.train_set: EpisodeDataset | None = None
+        self.val_set: EpisodeDataset | None = None
+
+    def _dataset(self, split: str) -> EpisodeDataset:
+        return EpisodeDataset(
+            self.store_dir,
+            split,
+            self.chunk_size,
+            self.image_size,
+            augment=self.augment if split == "train" else None,
+            stats=self.stats,
+            cache_in_ram=self.cache_in_ram,
+            verify_checksums=self.verify_checksums,
+        )
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.train_set is None and stage in (None, "fit"):
+            self.train_set = self._dataset("train")
+        if self.val_set is None and stage in (None, "fit", "validate"):
+            self.val_set = self._dataset("val")
+
+    def _loader(self, dataset: EpisodeDataset, shuffle: bool) -> DataLoader:
+        return DataLoader(
+            dataset,
+            batch_size=self.batch_size,
+            shuffle=shuffle,
+            num_workers=self.num_workers,
+            persistent_workers=self.num_workers > 0,
+        )
+
+    def train_dataloader(self) -> DataLoader:
+        self.setup("fit")
+        return self._loader(self.train_set, shuffle=True)
+
+    def val_dataloader(self) -> DataLoader:
+        self.setup("validate")
+        return self._loader(self.val_set, shuffle=False)
