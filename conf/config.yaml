@@ -19,6 +19,8 @@ seed: 0
 # An exported policy directory for calibrate/eval, or a scripted policy (expert, hold, wrong).
 policy: null
 exp_name: none
+# A Lightning checkpoint to resume training from exactly (else the run's own last.ckpt, if any).
+ckpt_path: null
 
 calibrate:
   num_episodes: 10          # paper: 10 validation trials

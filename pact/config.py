@@ -54,6 +54,7 @@ class ConfigSchema:
     preset_name: str = "small"
     policy: Any = None  # exported policy dir, or a scripted policy name (hold, wrong)
     exp_name: str = "none"
+    ckpt_path: Any = None
     paths: PathsSchema = field(default_factory=PathsSchema)
     logger: LoggerSchema = field(default_factory=LoggerSchema)
     eval: EvalSchema = field(default_factory=EvalSchema)

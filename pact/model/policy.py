@@ -1,0 +1,200 @@
+"""Inference without Lightning: the exported policy directory and the :class:`Policy` wrapper.
+
+An exported policy is a directory with three files:
+
+    model.safetensors   the PolicyNet state dict (tensors only: never an arbitrary pickle)
+    config.json         {"format_version": 1, "model": <ModelConfig as a dict>}
+    stats.json          the NormStats the policy was trained with
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pact.data.stats import NormStats
+from pact.data.transforms import image_to_chw_float, resize_image
+from pact.model.config import ModelConfig
+from pact.model.policy_net import PolicyNet
+
+FORMAT_VERSION = 1
+WEIGHTS_FILE = "model.safetensors"
+CONFIG_FILE = "config.json"
+STATS_FILE = "stats.json"
+
+
+def check_stats_match(config: ModelConfig, stats: NormStats, source: str) -> None:
+    """Refuse statistics whose dimensions disagree with the network (wrong dataset/model)."""
+    if stats.action_dim != config.action_dim:
+        raise ValueError(f"{source}: action stats have {stats.action_dim} dims, the model config "
+                         f"says action_dim={config.action_dim}")
+    if stats.torque_mean.shape[0] != config.torque_dim:
+        raise ValueError(f"{source}: torque stats have {stats.torque_mean.shape[0]} dims, the "
+                         f"model config says torque_dim={config.torque_dim}")
+
+
+def save_policy(net: PolicyNet, stats: NormStats, out_dir: str | Path) -> Path:
+    """Write the policy directory atomically: readers see the old one or the new one, whole."""
+    from safetensors.torch import save_file
+
+    out_dir = Path(out_dir)
+    check_stats_match(net.config, stats, str(out_dir))
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
+    try:
+        state = {k: v.detach().to("cpu", torch.float32).contiguous()
+                 for k, v in net.state_dict().items()}
+        save_file(state, str(tmp / WEIGHTS_FILE))
+        config = {"format_version": FORMAT_VERSION, "model": net.config.to_dict()}
+        (tmp / CONFIG_FILE).write_text(json.dumps(config, indent=2))
+        stats.save(tmp / STATS_FILE)
+        if out_dir.exists():
+            old = out_dir.with_name(f".{out_dir.name}.old-{os.getpid()}")
+            os.replace(out_dir, old)
+            os.replace(tmp, out_dir)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out_dir
+
+
+def load_policy(path: str | Path, device: str | torch.device = "cpu") -> Policy:
+    """Load an exported policy directory (see the module docstring)."""
+    from safetensors import SafetensorError
+    from safetensors.torch import load_file
+
+    path = Path(path)
+    if not path.is_dir():
+        raise FileNotFoundError(f"{path}: exported policy directory not found")
+    config_path = path / CONFIG_FILE
+    try:
+        raw = json.loads(config_path.read_text())
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{config_path}: policy config not found") from None
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{config_path}: not valid JSON ({err})") from None
+    valid = isinstance(raw, dict) and "model" in raw
+    if not valid or raw.get("format_version") != FORMAT_VERSION:
+        raise ValueError(f"{config_path}: expected format_version {FORMAT_VERSION} and a 'model' "
+                         "section")
+    config = ModelConfig.from_dict(raw["model"], source=str(config_path))
+    stats_path = path / STATS_FILE
+    stats = NormStats.load(stats_path)
+    check_stats_match(config, stats, str(stats_path))
+    weights_path = path / WEIGHTS_FILE
+    if not weights_path.is_file():
+        raise FileNotFoundError(f"{weights_path}: policy weights not found")
+    try:
+        state = load_file(str(weights_path), device="cpu")
+    except SafetensorError as err:
+        raise ValueError(f"{weights_path}: not a valid safetensors file ({err})") from None
+    net = PolicyNet(config)
+    try:
+        net.load_state_dict(state)
+    except RuntimeError as err:
+        raise ValueError(f"{weights_path}: weights do not fit {config_path} ({err})") from None
+    return Policy(net, stats, device=device)
+
+
+class Policy:
+    """A trained policy on raw observations; all chunks it returns are in normalised units."""
+
+    def __init__(self, net: PolicyNet, stats: NormStats, device: str | torch.device = "cpu"):
+        check_stats_match(net.config, stats, "Policy")
+        self.device = torch.device(device)
+        self.net = net.to(self.device).eval()
+        self.stats = stats
+        self.config = net.config
+
+    @property
+    def is_stochastic(self) -> bool:
+        return self.config.is_cvae
+
+    @property
+    def chunk_size(self) -> int:
+        return self.config.chunk_size
+
+    def preprocess(self, images: np.ndarray, torques: np.ndarray
+                   ) -> tuple[torch.Tensor, torch.Tensor]:
+        """images (N, H, W, 3) uint8, torques (N, 7) N m -> model tensors (N, 3, S, S), (N, 7)."""
+        size = self.config.image_size
+        resized = np.stack([resize_image(image, size) for image in images])
+        image = torch.from_numpy(image_to_chw_float(resized)).to(self.device)
+        torques = np.asarray(torques, dtype=np.float64)
+        if torques.ndim != 2 or torques.shape[1] != self.config.torque_dim:
+            raise ValueError(f"expected torques (N, {self.config.torque_dim}), got {torques.shape}")
+        torque = torch.from_numpy(self.stats.normalize_torque(torques).astype(np.float32))
+        return image, torque.to(self.device)
+
+    def sample(self, image: np.ndarray, torque: np.ndarray, num_samples: int = 10,
+               generator: torch.Generator | None = None) -> np.ndarray:
+        """One raw observation -> (M, K+1, d_a) normalised chunks sampled from the prior.
+
+        image (H, W, 3) uint8, torque (7,) N m. The encoder runs once; all M latents are decoded
+        in one batched pass. The deterministic policy returns M identical chunks.
+        """
+        if num_samples < 1:
+            raise ValueError(f"num_samples must be >= 1, got {num_samples}")
+        torque = np.asarray(torque)
+        if torque.shape != (self.config.torque_dim,):
+            raise ValueError(f"expected torque ({self.config.torque_dim},), got {torque.shape}")
+        with torch.inference_mode():
+            image_t, torque_t = self.preprocess(image[None], torque[None])
+            context = self.net.encode(image_t, torque_t)
+            noise = None
+            if self.is_stochastic:
+                noise = torch.randn(1, num_samples, self.config.latent_dim, generator=generator)
+                noise = noise.to(self.device)
+            chunks = self.net.sample_chunks(context, num_samples, noise=noise)[0]
+        return chunks.float().cpu().numpy()
+
+    def denormalize(self, chunk: np.ndarray) -> np.ndarray:
+        """(..., d_a) normalised actions -> joint targets in rad."""
+        return self.stats.denormalize_action(np.asarray(chunk, dtype=np.float64))
+
+    def predict_prior_posterior(self, images: np.ndarray, torques: np.ndarray,
+                                actions: np.ndarray, is_pad: np.ndarray | None = None,
+                                actions_normalized: bool = False, batch_size: int = 64
+                                ) -> dict[str, np.ndarray]:
+        """Prior and posterior Gaussians for the latent-variance analysis (paper Fig. z_all).
+
+        images (N, H, W, 3) uint8, torques (N, 7) N m, actions (N, K+1, d_a) joint targets in
+        rad (or already z-scored with ``actions_normalized``), is_pad (N, K+1) bool.
+        Returns prior_mu, prior_logvar, posterior_mu, posterior_logvar, each (N, d_z).
+        """
+        if not self.is_stochastic:
+            raise ValueError("predict_prior_posterior: the deterministic policy has no latent")
+        actions = np.asarray(actions, dtype=np.float64)
+        n, k1 = len(images), self.chunk_size
+        if actions.shape != (n, k1, self.config.action_dim):
+            raise ValueError(f"expected actions ({n}, {k1}, {self.config.action_dim}), "
+                             f"got {actions.shape}")
+        is_pad = np.zeros((n, k1), dtype=bool) if is_pad is None else np.asarray(is_pad, bool)
+        if is_pad.shape != (n, k1):
+            raise ValueError(f"expected is_pad ({n}, {k1}), got {is_pad.shape}")
+        if not actions_normalized:
+            actions = self.stats.normalize_action(actions)
+        parts: dict[str, list[np.ndarray]] = {k: [] for k in
+                                              ("prior_mu", "prior_logvar", "posterior_mu",
+                                               "posterior_logvar")}
+        with torch.inference_mode():
+            for start in range(0, n, batch_size):
+                window = slice(start, start + batch_size)
+                image_t, torque_t = self.preprocess(images[window], torques[window])
+                context = self.net.encode(image_t, torque_t)
+                action_t = torch.from_numpy(actions[window].astype(np.float32)).to(self.device)
+                pad_t = torch.from_numpy(is_pad[window]).to(self.device)
+                outputs = (*self.net.prior_distribution(context),
+                           *self.net.posterior_distribution(context, action_t, pad_t))
+                for key, value in zip(parts, outputs, strict=True):
+                    parts[key].append(value.float().cpu().numpy())
+        return {k: np.concatenate(v) for k, v in parts.items()}

@@ -1,0 +1,117 @@
+"""``python -m pact.train +exp=proposed|factr``: train a policy and export it.
+
+The run lives in ``runs/<preset>/train_<proposed|factr>/`` (Lightning checkpoints, logs, plots);
+the exported policy in its ``policy/`` sub-directory, which inference loads without Lightning.
+The last line printed is ``policy: <path>``.
+
+Resuming: ``ckpt_path=<file>`` resumes that checkpoint exactly; otherwise a run whose
+``checkpoints/last.ckpt`` was written under the same config hash resumes from it (an interrupted
+run picks up where it stopped), and a run whose exported policy records the same hash is skipped.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+from omegaconf import DictConfig
+
+from pact.cli import PactError, entry_point
+from pact.layout import train_dir
+from pact.loggers import lightning_logger
+from pact.utils import atomic_write_json, config_hash, git_commit, read_json, to_container
+
+log = logging.getLogger(__name__)
+TRAIN_INFO = "train.json"
+
+
+def train_hash(cfg: DictConfig, dataset_hash: str) -> str:
+    """What decides the trained weights: model, optimisation, the data and the seed."""
+    trainer = {k: v for k, v in to_container(cfg.trainer).items()
+               if k not in ("progress_bar", "num_workers", "checkpoint_every_n_steps",
+                            "accelerator", "devices", "strategy", "num_nodes")}
+    return config_hash(cfg.model, trainer, cfg.data.augment, dataset_hash, int(cfg.seed))
+
+
+def _dataset_hash(cfg: DictConfig) -> str:
+    from pact.data import read_manifest, store_dir_of
+
+    manifest = read_manifest(store_dir_of(cfg))
+    if not manifest.get("complete", False):
+        raise PactError(f"dataset {store_dir_of(cfg)} is incomplete; run python -m pact.collect "
+                        "with the same overrides first")
+    return str(manifest["config_hash"])
+
+
+def run(cfg: DictConfig) -> Path:
+    import lightning.pytorch as pl
+
+    from pact.data.datamodule import EpisodeDataModule
+    from pact.training import build_module, build_trainer, export_policy
+
+    run_dir = train_dir(cfg)
+    policy_path = run_dir / "policy"
+    digest = train_hash(cfg, _dataset_hash(cfg))
+    info_path = policy_path / TRAIN_INFO
+    if info_path.exists() and read_json(info_path, "training record").get("config_hash") == digest:
+        print(f"training up to date (config hash {digest})")
+        print(f"policy: {policy_path}")
+        return policy_path
+
+    pl.seed_everything(int(cfg.seed), workers=True, verbose=False)
+    datamodule = EpisodeDataModule(cfg)
+    trainer_cfg = to_container(cfg.trainer)
+    try:
+        module = build_module(to_container(cfg.model), trainer_cfg, datamodule.stats,
+                              seed=int(cfg.seed))
+        trainer = build_trainer(trainer_cfg, run_dir,
+                                logger=lightning_logger(cfg, f"train_{cfg.exp_name}", run_dir))
+    except ValueError as err:
+        raise PactError(str(err)) from None
+
+    ckpt_path = _resume_checkpoint(cfg, run_dir, digest)
+    atomic_write_json(run_dir / "run.json", {"config_hash": digest, "commit": git_commit(),
+                                             "config": to_container(cfg)})
+    start = time.perf_counter()
+    trainer.fit(module, datamodule=datamodule, ckpt_path=ckpt_path)
+    wall = time.perf_counter() - start
+    if trainer.interrupted:
+        raise PactError(f"training was interrupted; re-run to resume from {run_dir}/checkpoints")
+
+    export_policy(module, policy_path)
+    steps = int(trainer.global_step)
+    batch = int(cfg.trainer.batch_size)
+    atomic_write_json(info_path, {
+        "config_hash": digest, "commit": git_commit(), "exp_name": cfg.exp_name,
+        "model_kind": cfg.model.kind, "steps": steps, "wall_s": wall,
+        "seconds_per_step": wall / max(steps, 1), "samples_per_s": steps * batch / max(wall, 1e-9),
+        "resumed_from": ckpt_path,
+    })
+    print(f"trained {steps} steps in {wall:.0f} s ({wall / max(steps, 1):.2f} s/step)")
+    print(f"policy: {policy_path}")
+    return policy_path
+
+
+def _resume_checkpoint(cfg: DictConfig, run_dir: Path, digest: str) -> str | None:
+    explicit = cfg.get("ckpt_path")
+    if explicit:
+        path = Path(str(explicit)).expanduser().resolve()
+        if not path.is_file():
+            raise PactError(f"ckpt_path={explicit}: no such checkpoint file")
+        return str(path)
+    last = run_dir / "checkpoints" / "last.ckpt"
+    record = run_dir / "run.json"
+    if last.is_file() and record.is_file():
+        if read_json(record, "training run record").get("config_hash") == digest:
+            log.info("resuming from %s", last)
+            return str(last)
+        log.warning("%s was trained under another config; starting afresh", last)
+        last.unlink()
+    return None
+
+
+main = entry_point(run)
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,91 @@
+"""Build the PolicyModule and the Lightning Trainer from the ``model`` and ``trainer`` configs.
+
+``pact.train`` composes these; they take plain dicts (``pact.utils.to_container(cfg.trainer)``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import lightning.pytorch as pl
+
+from pact.data.stats import NormStats
+from pact.training.callbacks import CurriculumCallback, SampledChunkPlotCallback
+from pact.training.module import PolicyModule
+
+# Keys of conf/trainer/*.yaml this module reads; batch_size and num_workers go to the data.
+TRAINER_KEYS = {
+    "max_steps", "batch_size", "lr", "weight_decay", "warmup_steps", "scheduler",
+    "kl_warmup_steps", "precision", "accelerator", "devices", "strategy", "num_nodes",
+    "val_check_interval", "log_every_n_steps", "gradient_clip_val", "num_workers",
+    "checkpoint_every_n_steps", "plot_samples", "progress_bar", "deterministic",
+}
+
+
+def check_trainer_config(trainer_cfg: dict[str, Any]) -> None:
+    unknown = sorted(set(trainer_cfg) - TRAINER_KEYS)
+    if unknown:
+        raise ValueError(f"trainer config: unknown keys {unknown}; expected some of "
+                         f"{sorted(TRAINER_KEYS)}")
+    if int(trainer_cfg.get("max_steps", 0)) <= 0:
+        raise ValueError(f"trainer.max_steps={trainer_cfg.get('max_steps')!r}: must be > 0")
+
+
+def build_module(model_cfg: dict[str, Any], trainer_cfg: dict[str, Any], stats: NormStats,
+                 seed: int = 0) -> PolicyModule:
+    check_trainer_config(trainer_cfg)
+    max_steps = int(trainer_cfg["max_steps"])
+    # KL warm-up clipped like the LR warm-up, so short runs still end at the full beta.
+    kl_warmup = min(int(trainer_cfg.get("kl_warmup_steps", 0)), max_steps // 5)
+    return PolicyModule(
+        model=model_cfg, stats=stats.to_dict(), lr=float(trainer_cfg.get("lr", 3e-4)),
+        weight_decay=float(trainer_cfg.get("weight_decay", 0.05)),
+        warmup_steps=int(trainer_cfg.get("warmup_steps", 250)),
+        scheduler=str(trainer_cfg.get("scheduler", "cosine")), kl_warmup_steps=kl_warmup,
+        seed=seed)
+
+
+def build_trainer(trainer_cfg: dict[str, Any], run_dir: str | Path, logger: Any = False,
+                  extra_callbacks: list[pl.Callback] | None = None) -> pl.Trainer:
+    """A Trainer with the curriculum, step checkpoints (``run_dir/checkpoints``), sample plots."""
+    check_trainer_config(trainer_cfg)
+    from lightning.pytorch.callbacks import ModelCheckpoint
+
+    run_dir = Path(run_dir)
+    callbacks: list[pl.Callback] = [CurriculumCallback()]
+    every = trainer_cfg.get("checkpoint_every_n_steps")
+    if every:
+        callbacks.append(ModelCheckpoint(dirpath=run_dir / "checkpoints", save_last=True,
+                                         every_n_train_steps=int(every), save_top_k=-1,
+                                         filename="step{step:07d}", auto_insert_metric_name=False))
+    if trainer_cfg.get("plot_samples", True):
+        callbacks.append(SampledChunkPlotCallback(save_dir=run_dir / "plots"))
+    progress = trainer_cfg.get("progress_bar", True)
+    if progress:
+        from lightning.pytorch.callbacks import RichProgressBar
+
+        callbacks.append(RichProgressBar())
+    callbacks += extra_callbacks or []
+    val_every = trainer_cfg.get("val_check_interval")
+    max_steps = int(trainer_cfg["max_steps"])
+    return pl.Trainer(
+        max_steps=max_steps,
+        accelerator=trainer_cfg.get("accelerator", "auto"),
+        devices=trainer_cfg.get("devices", "auto"),
+        strategy=trainer_cfg.get("strategy", "auto"),
+        num_nodes=int(trainer_cfg.get("num_nodes", 1)),
+        precision=trainer_cfg.get("precision", "32-true"),
+        # Validation every N optimiser steps whatever the epoch length (epochs are arbitrary).
+        val_check_interval=min(int(val_every), max_steps) if val_every else None,
+        check_val_every_n_epoch=None if val_every else 1,
+        log_every_n_steps=int(trainer_cfg.get("log_every_n_steps", 10)),
+        gradient_clip_val=trainer_cfg.get("gradient_clip_val"),
+        deterministic=trainer_cfg.get("deterministic", False),
+        logger=logger,
+        callbacks=callbacks,
+        enable_checkpointing=bool(every),
+        enable_progress_bar=bool(progress),
+        default_root_dir=str(run_dir),
+        max_epochs=-1,
+    )
