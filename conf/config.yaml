@@ -21,6 +21,8 @@ policy: null
 exp_name: none
 # A Lightning checkpoint to resume training from exactly (else the run's own last.ckpt, if any).
 ckpt_path: null
+# python -m pact.report sweep=<multirun dir>: aggregate an eval sweep (same as report.sweep).
+sweep: null
 
 calibrate:
   num_episodes: 10          # paper: 10 validation trials

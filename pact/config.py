@@ -55,6 +55,7 @@ class ConfigSchema:
     policy: Any = None  # exported policy dir, or a scripted policy name (hold, wrong)
     exp_name: str = "none"
     ckpt_path: Any = None
+    sweep: Any = None
     paths: PathsSchema = field(default_factory=PathsSchema)
     logger: LoggerSchema = field(default_factory=LoggerSchema)
     eval: EvalSchema = field(default_factory=EvalSchema)

@@ -1,0 +1,223 @@
+"""``build_sweep_report(cfg, sweep_dir)``: one table and one plot for a Hydra eval multirun.
+
+A Hydra multirun directory holds one sub-directory per job; each job directory has
+``.hydra/overrides.yaml`` (the job's command-line overrides) and the eval's ``results.json``
+(directly in it, or in exactly one folder below it). Output:
+``${paths.report_dir}/sweep_<name of sweep_dir>/`` with sweep.md, sweep.json and sweep.png.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from omegaconf import DictConfig
+
+from pact.cli import PactError
+from pact.reporting import tables
+from pact.reporting.figures import plt, save_figure
+from pact.reporting.inputs import EvalRun, load_results
+from pact.reporting.markdown import render_table
+from pact.reporting.stats import format_interval, wilson_interval
+from pact.utils import atomic_write_json, atomic_write_text, git_commit
+
+
+@dataclass
+class SweepRun:
+    name: str  # the job directory's name
+    directory: Path
+    overrides: dict[str, Any]  # key -> value (YAML-typed: numbers stay numbers)
+    run: EvalRun | None  # None when the job left no results.json (it failed or is running)
+
+    @property
+    def summary(self) -> tables.ConditionSummary:
+        assert self.run is not None
+        return tables.summarise_run(self.run)
+
+
+def parse_overrides(path: Path) -> dict[str, Any]:
+    """``.hydra/overrides.yaml`` (a YAML list of 'key=value') -> {key: value}."""
+    try:
+        items = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        raise PactError(f"{path}: not valid YAML ({err})") from None
+    if items is None:
+        return {}
+    if not isinstance(items, list):
+        raise PactError(f"{path}: expected a list of 'key=value' overrides, got {items!r}")
+    overrides = {}
+    for item in items:
+        if not isinstance(item, str) or "=" not in item:
+            raise PactError(f"{path}: override {item!r} is not of the form key=value")
+        key, value = item.split("=", 1)
+        key = key.lstrip("+~")  # +key=, ++key=, ~key= all name the same key
+        try:
+            overrides[key] = yaml.safe_load(value)
+        except yaml.YAMLError:
+            overrides[key] = value
+    return overrides
+
+
+def _job_results(job_dir: Path) -> Path | None:
+    direct = job_dir / "results.json"
+    if direct.is_file():
+        return direct
+    found = sorted(p for p in job_dir.rglob("results.json") if ".hydra" not in p.parts)
+    if len(found) > 1:
+        raise PactError(f"{job_dir}: several results.json below this sweep job "
+                        f"({', '.join(str(p.relative_to(job_dir)) for p in found)}); expected one")
+    return found[0] if found else None
+
+
+def find_sweep_runs(sweep_dir: Path) -> list[SweepRun]:
+    """Every job directory of a multirun (found by its .hydra/overrides.yaml), in name order."""
+    jobs = sorted({p.parent.parent for p in sweep_dir.rglob(".hydra/overrides.yaml")})
+    runs = []
+    for job in jobs:
+        results = _job_results(job)
+        runs.append(SweepRun(
+            name=str(job.relative_to(sweep_dir)) if job != sweep_dir else job.name,
+            directory=job,
+            overrides=parse_overrides(job / ".hydra" / "overrides.yaml"),
+            run=load_results(results) if results else None,
+        ))
+    return runs
+
+
+def swept_keys(runs: list[SweepRun]) -> tuple[list[str], dict[str, Any]]:
+    """Keys whose value differs between runs (in first-seen order), and the fixed ones."""
+    keys: list[str] = []
+    for r in runs:
+        keys += [k for k in r.overrides if k not in keys]
+    swept, fixed = [], {}
+    for key in keys:
+        values = {repr(r.overrides.get(key)) for r in runs}
+        if len(values) > 1:
+            swept.append(key)
+        else:
+            fixed[key] = runs[0].overrides.get(key)
+    return swept, fixed
+
+
+def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
+    """Aggregate an eval multirun; returns the path of sweep.md."""
+    sweep_dir = Path(str(sweep_dir)).expanduser().resolve()
+    if not sweep_dir.is_dir():
+        raise PactError(f"report.sweep={str(sweep_dir)!r}: no such directory")
+    runs = find_sweep_runs(sweep_dir)
+    if not runs:
+        raise PactError(f"{sweep_dir}: no sweep jobs found (expected sub-directories with "
+                        ".hydra/overrides.yaml, as `python -m pact.eval -m ...` writes)")
+    done = [r for r in runs if r.run is not None]
+    if not done:
+        raise PactError(f"{sweep_dir}: none of the {len(runs)} sweep jobs has a results.json")
+    out_dir = Path(str(cfg.paths.report_dir)).expanduser().resolve() / f"sweep_{sweep_dir.name}"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    swept, fixed = swept_keys(done)
+    directions = tables.ordered_directions([r.summary for r in done])
+
+    columns = ["Run", *swept, *(d.capitalize() for d in directions), "Avg. rate", "Wilson 95 %",
+               "mean peak abs(tau_ext) (N m)"]
+    rows = []
+    for r in done:
+        s = r.summary
+        rows.append([r.name, *(str(r.overrides.get(k, "-")) for k in swept),
+                     *(s.by_direction[d].fraction() if d in s.by_direction else "-"
+                       for d in directions),
+                     f"{s.total.rate:.2f}", format_interval(s.total.wilson95),
+                     "n/a" if s.mean_peak_torque is None else f"{s.mean_peak_torque:.2f}"])
+    plot_path = plot_sweep(done, swept, out_dir / "sweep.png")
+
+    text = [f"# Sweep report: `{sweep_dir}`", "",
+            f"{len(done)} of {len(runs)} jobs have results.", ""]
+    failed = [r.name for r in runs if r.run is None]
+    if failed:
+        text += ["Jobs without results.json (failed or unfinished): " + ", ".join(failed), ""]
+    if fixed:
+        text += ["Fixed overrides: " + ", ".join(f"`{k}={v}`" for k, v in fixed.items()), ""]
+    text += [render_table(columns, rows), "",
+             "Each plot point pools every run with that value of the key (marginal over the "
+             "other swept keys); error bars are Wilson 95 % intervals.", "",
+             f"![success and peak torque against each swept key]({plot_path.name})", "",
+             f"commit `{git_commit()}`", ""]
+    report_path = out_dir / "sweep.md"
+    atomic_write_text(report_path, "\n".join(text))
+    atomic_write_json(out_dir / "sweep.json", {
+        "sweep_dir": str(sweep_dir),
+        "swept_keys": swept,
+        "fixed": fixed,
+        "runs": [{"name": r.name, "overrides": r.overrides,
+                  "successes": r.summary.total.successes, "trials": r.summary.total.trials,
+                  "rate": r.summary.total.rate, "wilson95": list(r.summary.total.wilson95),
+                  "mean_peak_abs_external_torque": r.summary.mean_peak_torque,
+                  "config_hash": r.run.data.get("config_hash"), "commit": r.run.data.get("commit")}
+                 for r in done],
+        "failed": failed,
+        "commit": git_commit(),
+    })
+    _log_sweep(cfg, sweep_dir.name, columns, rows, plot_path)
+    return report_path
+
+
+def _sort_values(values: list[Any]) -> list[Any]:
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+    return sorted(values) if numeric else values
+
+
+def plot_sweep(runs: list[SweepRun], swept: list[str], path: Path) -> Path:
+    """Per swept key: pooled success rate (Wilson bars) and mean peak |tau_ext| per value."""
+    keys = swept or ["run"]
+    fig, axes = plt.subplots(2, len(keys), figsize=(5.5 * len(keys), 8), squeeze=False,
+                             layout="constrained")
+    for col, key in enumerate(keys):
+        groups: dict[Any, list[SweepRun]] = defaultdict(list)
+        for r in runs:
+            value = r.name if key == "run" else r.overrides.get(key)
+            groups[value if not isinstance(value, (list, dict)) else str(value)].append(r)
+        values = _sort_values(list(groups))
+        numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+        x = np.asarray(values, float) if numeric else np.arange(len(values))
+        rate, low, high, peak = [], [], [], []
+        for value in values:
+            successes = sum(r.summary.total.successes for r in groups[value])
+            trials = sum(r.summary.total.trials for r in groups[value])
+            lo, hi = wilson_interval(successes, trials)
+            rate.append(successes / trials)
+            low.append(successes / trials - lo)
+            high.append(hi - successes / trials)
+            peaks = [r.summary.mean_peak_torque for r in groups[value]
+                     if r.summary.mean_peak_torque is not None]
+            peak.append(np.mean(peaks) if peaks else np.nan)
+        axes[0, col].errorbar(x, rate, yerr=[low, high], fmt="o-", capsize=4)
+        axes[0, col].set_ylim(-0.05, 1.05)
+        axes[0, col].set_ylabel("success rate")
+        axes[0, col].set_title(key)
+        axes[1, col].plot(x, peak, "s-", color="tab:red")
+        axes[1, col].set_ylabel("mean peak |tau_ext| (N m)")
+        axes[1, col].set_xlabel(key)
+        if not numeric:
+            for ax in axes[:, col]:
+                ax.set_xticks(x, [str(v) for v in values], rotation=30, ha="right")
+    fig.suptitle(f"Sweep over {', '.join(keys)} ({len(runs)} runs)")
+    return save_figure(fig, path)
+
+
+def _log_sweep(cfg: DictConfig, name: str, columns: list[str], rows: list[list[str]],
+               plot_path: Path) -> None:
+    if "logger" not in cfg:
+        return
+    from omegaconf import OmegaConf
+
+    from pact.loggers import StageLogger
+
+    save_dir = Path(str(OmegaConf.select(cfg, "logger.dir", default=plot_path.parent)))
+    logger = StageLogger(cfg, f"sweep-{name}", save_dir / f"sweep_{name}")
+    try:
+        logger.log_table("sweep/table", columns, rows)
+        logger.log_image("sweep/plot", plot_path)
+    finally:
+        logger.finish()
