@@ -1,0 +1,174 @@
+"""Scripted controllers of the harness: the expert demonstrator and two sanity-check policies.
+
+All three run the same fixed script for the approach and the lift, then differ:
+
+- `expert` (the demonstrator): waits, and after a reaction delay infers the partner's direction
+  from the measured force, then follows it. The force is what a real FR3 measures: the external
+  joint torque estimate mapped to a pad wrench through the Jacobian pseudo-inverse transpose,
+      F_ext = (J^T)^+ tau_ext        (tau_ext = J^T F_ext, statically)
+  taken relative to a slow baseline (the squeeze it already feels while waiting). The lead is the
+  direction u_k among the four with the largest Delta F . u_k once it exceeds `detect_force` for
+  `reaction_time_s`. Forward and the lateral leads push or drag the pad; a backward lead unloads
+  the squeeze, which shows as the same sign of Delta F . u (+x). Then the expert yields like an
+  admittance along the committed direction,
+      ds/dt = clip(k_adm (Delta F . u - F_dead), 0, v_max),   s <= max_travel
+  and drives joint targets to the pad path p_lift + s u by inverse kinematics (joint limits, rest
+  pose in the null space, warm-started from the last solution).
+- `hold`: holds the lifted pose, never follows (meant with the high stiffness profile).
+- `wrong`: detects the lead like the expert, then drives `wrong_distance` the opposite way
+  (minimum jerk) without yielding: a confident policy that guessed the other branch.
+
+The controllers read only what a robot knows: its joint state, tau_ext, its own kinematics, the
+box's initial pose (the demonstrator sees where the box is) and the task's fixed script. They
+never read the partner's direction or parameters; the outcome comes from physics (sim.task).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sim.human import minimum_jerk
+from sim.robot import quaternion_from_rotation
+from sim.scene import positive, require, vector
+from sim.task import DIRECTION_VECTORS, DIRECTIONS, Schedule
+
+CONTROLLERS = ("expert", "hold", "wrong")
+
+# Pad face normal along world +x (presses the box's -x face), pad x axis up: the FR3 reaches
+# this with joint 7 near 0.
+PAD_ROTATION = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
+PAD_QUATERNION = quaternion_from_rotation(PAD_ROTATION)
+
+
+def pad_force_from_torque(jacobian: np.ndarray, external_torque: np.ndarray) -> np.ndarray:
+    """F_ext (3,) N on the pad from tau_ext (7,): least squares of tau_ext = J^T w, w = (f, m)."""
+    wrench, *_ = np.linalg.lstsq(jacobian.T, external_torque, rcond=None)
+    return wrench[:3]
+
+
+class ScriptedController:
+    """One of `CONTROLLERS` for one trial; `act(t, q, external_torque) -> q_target (7,)`.
+
+    robot: sim.robot.FR3 (kinematics only: jacobian, inverse_kinematics, pad_transform).
+    sim_cfg: the sim config dict; box_position (3,): the box's centre at the trial start.
+    """
+
+    def __init__(self, kind: str, robot, sim_cfg: dict, box_position: np.ndarray) -> None:
+        if kind not in CONTROLLERS:
+            raise ValueError(f"controller={kind!r}: expected one of {CONTROLLERS}")
+        self.kind = kind
+        self.robot = robot
+        cfg = require(sim_cfg, "expert", "sim")
+        where = "sim.expert"
+        self.pre_contact_gap = positive(cfg, "pre_contact_gap", where)
+        self.press_depth = float(require(cfg, "press_depth", where))
+        self.reaction_time = positive(cfg, "reaction_time_s", where)
+        self.settle_time = positive(cfg, "settle_s", where)
+        self.detect_force = positive(cfg, "detect_force", where)
+        self.baseline_time_constant = positive(cfg, "baseline_time_constant_s", where)
+        self.follow_deadband = float(require(cfg, "follow_deadband", where))
+        self.follow_admittance = positive(cfg, "follow_admittance", where)
+        self.max_speed = positive(cfg, "max_speed", where)
+        travel = require(cfg, "max_travel", where)
+        self.max_travel = {d: positive(travel, d, f"{where}.max_travel") for d in DIRECTIONS}
+        self.wrong_distance = positive(cfg, "wrong_distance", where)
+        self.wrong_duration = positive(cfg, "wrong_duration_s", where)
+        self.rest_q = vector(cfg, "rest_q", where, 7)
+        self.home_q = vector(require(sim_cfg, "robot", "sim"), "home_q", "sim.robot", 7)
+        task = require(sim_cfg, "task", "sim")
+        schedule = require(task, "schedule", "sim.task")
+        self.schedule = Schedule(
+            approach_end=positive(schedule, "approach_end_s", "sim.task.schedule"),
+            squeeze_start=positive(schedule, "squeeze_start_s", "sim.task.schedule"),
+            lift_start=positive(schedule, "lift_start_s", "sim.task.schedule"),
+            lift_end=positive(schedule, "lift_end_s", "sim.task.schedule"),
+        )
+        self.lift_height = positive(task, "lift_height", "sim.task")
+        self.obs_dt = 1.0 / positive(sim_cfg, "obs_hz", "sim")
+        box_size = vector(require(sim_cfg, "box", "sim"), "size", "sim.box", 3)
+
+        face = np.asarray(box_position, dtype=float) - np.array([box_size[0] / 2, 0.0, 0.0])
+        self.contact_point = face + np.array([self.press_depth, 0.0, 0.0])
+        self.pre_contact_point = face - np.array([self.pre_contact_gap, 0.0, 0.0])
+        self.lift_point = self.contact_point + np.array([0.0, 0.0, self.lift_height])
+        self.q_pre_contact = self._ik(self.pre_contact_point, self.rest_q)
+        self.approach_move_end = self.schedule.approach_end - 0.8  # then 0.8 s to close in
+
+        self._q_last = self.q_pre_contact.copy()
+        self._baseline: np.ndarray | None = None
+        self._candidate: int | None = None
+        self._candidate_since = 0.0
+        self.committed_direction: str | None = None
+        self.committed_at: float | None = None
+        self.travel = 0.0
+        self.last_force = np.zeros(3)
+
+    # ------------------------------------------------------------------ kinematics
+
+    def _ik(self, target: np.ndarray, q_init: np.ndarray) -> np.ndarray:
+        return self.robot.inverse_kinematics(target, PAD_QUATERNION, self.rest_q, q_init=q_init)
+
+    def _pad_target(self, point: np.ndarray) -> np.ndarray:
+        self._q_last = self._ik(point, self._q_last)
+        return self._q_last.copy()
+
+    # ------------------------------------------------------------------ the script
+
+    def _scripted_point(self, t: float) -> np.ndarray:
+        """Pad target (3,) of the fixed approach-press-lift script at t >= approach_move_end."""
+        s = self.schedule
+        close = minimum_jerk((t - self.approach_move_end) / 0.8)
+        point = self.pre_contact_point + close * (self.contact_point - self.pre_contact_point)
+        lift = minimum_jerk((t - s.lift_start) / (s.lift_end - s.lift_start))
+        return point + np.array([0.0, 0.0, self.lift_height * lift])
+
+    def act(self, t: float, q: np.ndarray, external_torque: np.ndarray) -> np.ndarray:
+        """Joint target (7,) for the 30 Hz step starting at time t (s)."""
+        if t < self.approach_move_end:  # joint-space move from home to the pre-contact pose
+            blend = minimum_jerk(t / self.approach_move_end)
+            return self.home_q + blend * (self.q_pre_contact - self.home_q)
+        if t < self.schedule.lift_end or self.kind == "hold":
+            return self._pad_target(self._scripted_point(t))
+        force = pad_force_from_torque(self.robot.jacobian(q), np.asarray(external_torque))
+        self.last_force = force
+        if self.committed_direction is None:
+            self._watch_for_lead(t, force)
+        if self.committed_direction is None:
+            return self._pad_target(self.lift_point)
+        u = DIRECTION_VECTORS[self.committed_direction]
+        if self.kind == "expert":
+            lead = float(np.dot(force - self._baseline, u))
+            speed = np.clip(self.follow_admittance * (lead - self.follow_deadband), 0.0,
+                            self.max_speed)
+            self.travel = min(self.travel + speed * self.obs_dt,
+                              self.max_travel[self.committed_direction])
+            return self._pad_target(self.lift_point + self.travel * u)
+        # wrong: drive the opposite way, without yielding
+        opposite = {"forward": "backward", "backward": "forward", "left": "right",
+                    "right": "left"}[self.committed_direction]
+        distance = min(self.wrong_distance, self.max_travel[opposite])
+        progress = minimum_jerk((t - self.committed_at) / self.wrong_duration)
+        self.travel = distance * progress
+        return self._pad_target(self.lift_point - self.travel * u)
+
+    def _watch_for_lead(self, t: float, force: np.ndarray) -> None:
+        """Track the baseline force; commit to a direction once a lead holds for the delay."""
+        if self._baseline is None:
+            self._baseline = force.copy()
+        change = force - self._baseline
+        if t < self.schedule.lift_end + self.settle_time:  # the lift's transient dies out
+            self._baseline = force.copy()
+            return
+        projections = [float(np.dot(change, DIRECTION_VECTORS[d])) for d in DIRECTIONS]
+        best = int(np.argmax(projections))
+        if projections[best] > self.detect_force:
+            if self._candidate != best:
+                self._candidate, self._candidate_since = best, t
+            elif t - self._candidate_since >= self.reaction_time:
+                self.committed_direction = DIRECTIONS[best]
+                self.committed_at = t
+            return
+        self._candidate = None
+        # no lead: the baseline follows slowly (squeeze settling, drift, tremor averaged out)
+        alpha = self.obs_dt / (self.baseline_time_constant + self.obs_dt)
+        self._baseline = self._baseline + alpha * change

@@ -1,0 +1,368 @@
+"""The simulated human partner: one hand on the box's far (+x) face, driven by an arm impedance.
+
+The partner is a flat palm-sized plate (a free rigid body). Every 2 ms tick the partner's arm
+applies a force and a wrist torque to it; the partner sees the robot only through physics (the
+contact with the box). The force on the hand, world frame (N):
+
+    F_spring = K_arm (p_int(t) - p_hand) - D_arm v_hand,  x part <= N(t) - N_floor   (arm)
+    F_intent = clip_norm(F_spring + e(t) u, F_cap)
+    N(t)     = min(N_max, max(N_0, SM r_slip |F_intent, tangential|))                   (grip)
+    F_hand   = F_intent - N(t) e_x + m_hand g_up + f_tremor(t)
+
+- p_int(t): the partner's intended hand path: hover 1 cm off the face, close in and press at the
+  squeeze onset, rise with the lift, pause, then lead along the direction u. The lead follows a
+  minimum-jerk plan of `transport_distance` over `transport_duration`, but the partner's hand
+  never means to be more than `lead_distance` ahead of where it sees the box: people lead a
+  shared object by a bounded offset and wait for it, they do not run away from it,
+      p_int . u = anchor . u + min(d s(t), achieved + lead_distance).
+- Arm impedance K_arm, D_arm: when the robot resists, the spring stretches and the push grows.
+- A palm can only push (the plate has no adhesion). A partner who leads backward (toward itself)
+  therefore signals by easing its pressure, but keeps at least `grip_floor` on the palm so the
+  box does not fall: the spring's pull along +x is limited to N(t) - N_floor.
+- Escalation e(t): people push harder when the object does not follow. Once the box has lagged
+  the partner's plan by more than `escalation_tolerance` for longer than the partner's patience
+  (`escalation_delay_s`), e grows at `escalation_rate` (N/s); it relaxes at the same rate when
+  the box keeps up. Backward, insisting means pulling the palm away
+  past the grip floor: a robot that does not push the box after the partner loses it (drop).
+- F_cap: the most the partner's arm is willing to exert (spring + escalation together).
+- Grip-load coupling (Johansson & Westling 1984): the squeeze N grows with the tangential load the
+  palm must transmit (lateral push, the box's weight), with safety margin SM over the load ratio
+  at which this grip gives way, up to N_max. A box of depth L squeezed between two flat patches
+  of half-widths a_pad, a_hand gives way in one of two ways: it slips (load > mu N) or it yaws
+  about the vertical, pivoting on the patches' edges, once the couple of the two lateral forces,
+  F L, exceeds what the shifted pressure can hold, about N (a_pad + a_hand). So
+      r_slip ~ max(1 / mu, L / (a_pad + a_hand))      (N of squeeze per N of tangential load)
+  which a person learns within the first lift (they calibrate grip to the object); the value is
+  `hand.slip_load_ratio`, measured in this world (tests/sim/test_sim_grip.py).
+- f_tremor: physiological tremor, a sum of three 8-12 Hz sinusoids of total std `tremor_std`.
+
+All per-trial values are drawn by `sample_human_params` from conf/human/<model>.yaml, seeded per
+trial; the yaml explains each range.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pybullet as p
+
+from sim.scene import positive, require, vector
+
+# Distributions every human model must define (conf/human/*.yaml), each as [low, high] uniform.
+PARAMETER_NAMES = (
+    "squeeze_start_delay_s",
+    "lift_delay_s",
+    "lift_duration_s",
+    "pause_s",
+    "transport_duration_s",
+    "lead_distance",
+    "arm_stiffness",
+    "arm_damping",
+    "squeeze",
+    "squeeze_max",
+    "grip_safety_margin",
+    "push_cap",
+    "escalation_rate",
+    "escalation_delay_s",
+    "tremor_std",
+)
+
+
+@dataclass
+class HumanParams:
+    """One trial's partner, drawn from a human model. Units: s, m, N, N/m, N s/m, N/s."""
+
+    model: str
+    squeeze_start_delay_s: float
+    lift_delay_s: float
+    lift_duration_s: float
+    pause_s: float
+    transport_duration_s: float
+    transport_distance: float
+    lead_distance: float
+    arm_stiffness: float
+    arm_damping: float
+    squeeze: float
+    squeeze_max: float
+    grip_safety_margin: float
+    push_cap: float
+    escalation_rate: float
+    escalation_delay_s: float
+    tremor_std: float
+    tremor_frequencies_hz: tuple  # (3, 3): per axis, three frequencies
+    tremor_phases: tuple  # (3, 3)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def _uniform(rng: np.random.Generator, cfg: dict, key: str, where: str) -> float:
+    bounds = vector(cfg, key, where, 2)
+    if bounds[1] < bounds[0]:
+        raise ValueError(
+            f"{where}.{key} = {bounds.tolist()}: expected [low, high] with low <= high")
+    return float(rng.uniform(bounds[0], bounds[1]))
+
+
+def sample_human_params(human_cfg: dict, direction: str, seed: int) -> HumanParams:
+    """Draw one trial's partner from the human model `human_cfg` (conf/human/<name>.yaml)."""
+    model = str(require(human_cfg, "name", "human"))
+    where = f"human ({model})"
+    dist = require(human_cfg, "distributions", "human")
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x4855]))  # "HU"
+    values = {name: _uniform(rng, dist, name, f"{where}.distributions") for name in PARAMETER_NAMES}
+    distances = require(human_cfg, "transport_distance", "human")
+    key = direction if direction in distances else "default"
+    values["transport_distance"] = _uniform(rng, distances, key, f"{where}.transport_distance")
+    tremor = require(human_cfg, "tremor_band_hz", "human")
+    band = vector({"tremor_band_hz": tremor}, "tremor_band_hz", where, 2)
+    frequencies = rng.uniform(band[0], band[1], size=(3, 3))
+    phases = rng.uniform(0.0, 2.0 * math.pi, size=(3, 3))
+    if values["squeeze_max"] < values["squeeze"]:
+        values["squeeze_max"] = values["squeeze"]
+    return HumanParams(
+        model=model,
+        tremor_frequencies_hz=tuple(map(tuple, frequencies)),
+        tremor_phases=tuple(map(tuple, phases)),
+        **values,
+    )
+
+
+def minimum_jerk(tau: float) -> float:
+    """Minimum-jerk progress s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5, tau clipped to [0, 1]."""
+    tau = min(max(tau, 0.0), 1.0)
+    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+
+
+def clip_norm(vector_: np.ndarray, limit: float) -> np.ndarray:
+    """vector scaled down to norm `limit` if longer."""
+    norm = float(np.linalg.norm(vector_))
+    return vector_ if norm <= limit else vector_ * (limit / norm)
+
+
+@dataclass
+class PartnerTimeline:
+    """The partner's own timing in one trial (s from the trial start)."""
+
+    squeeze_start: float
+    squeeze_end: float
+    lift_start: float
+    lift_end: float
+    push_onset: float
+    transport_end: float
+
+
+class Partner:
+    """The partner's hand body and its arm, in `world` (a sim.scene.World); attaches itself.
+
+    direction_vector: unit (3,) world vector of the instructed direction (sim.task).
+    schedule: the task's nominal times (sim.task.Schedule); the partner adds its own delays.
+    """
+
+    def __init__(self, world, params: HumanParams, direction_vector: np.ndarray, schedule,
+                 hand_cfg: dict, lift_height: float) -> None:
+        self.world = world
+        self.client = world.client
+        self.params = params
+        self.direction = np.asarray(direction_vector, dtype=float)
+        where = "human.hand"
+        self.hand_size = vector(hand_cfg, "size", where, 3)
+        self.hand_mass = positive(hand_cfg, "mass", where)
+        self.hover_gap = float(require(hand_cfg, "hover_gap", where))
+        self.squeeze_ramp_s = positive(hand_cfg, "squeeze_ramp_s", where)
+        self.grip_time_constant = positive(hand_cfg, "grip_time_constant_s", where)
+        self.wrist_stiffness = positive(hand_cfg, "wrist_stiffness", where)
+        self.wrist_damping = positive(hand_cfg, "wrist_damping", where)
+        self.skin_friction = positive(hand_cfg, "lateral_friction", where)
+        self.escalation_tolerance = positive(hand_cfg, "escalation_tolerance", where)
+        self.grip_floor = positive(hand_cfg, "grip_floor", where)
+        self.lift_height = float(lift_height)
+        self.slip_load_ratio = positive(hand_cfg, "slip_load_ratio", where)
+
+        pr = params
+        squeeze_start = schedule.squeeze_start + pr.squeeze_start_delay_s
+        lift_start = schedule.lift_start + pr.lift_delay_s
+        lift_end = lift_start + pr.lift_duration_s
+        push_onset = schedule.lift_end + pr.pause_s
+        self.timeline = PartnerTimeline(
+            squeeze_start=squeeze_start,
+            squeeze_end=squeeze_start + self.squeeze_ramp_s,
+            lift_start=lift_start,
+            lift_end=lift_end,
+            push_onset=max(push_onset, lift_end),
+            transport_end=max(push_onset, lift_end) + pr.transport_duration_s,
+        )
+
+        half = (self.hand_size / 2).tolist()
+        collision = p.createCollisionShape(p.GEOM_BOX, halfExtents=half,
+                                           physicsClientId=self.client)
+        visual = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[0.93, 0.75, 0.62, 1],
+                                     physicsClientId=self.client)
+        self.hand_id = p.createMultiBody(self.hand_mass, collision, visual, [2.0, 0.0, 1.0],
+                                         physicsClientId=self.client)
+        p.changeDynamics(self.hand_id, -1, lateralFriction=self.skin_friction, linearDamping=0.0,
+                         angularDamping=0.0, physicsClientId=self.client)
+        # the forearm, for the camera only (no collision, no mass)
+        arm_visual = p.createVisualShape(p.GEOM_CAPSULE, radius=0.04, length=0.35,
+                                         rgbaColor=[0.25, 0.35, 0.6, 1],
+                                         physicsClientId=self.client)
+        self.forearm_id = p.createMultiBody(0.0, -1, arm_visual, [2.0, 0.0, 1.5],
+                                            physicsClientId=self.client)
+        p.setCollisionFilterGroupMask(self.forearm_id, -1, 0, 0, physicsClientId=self.client)
+
+        self._frequencies = 2.0 * math.pi * np.asarray(pr.tremor_frequencies_hz)
+        self._phases = np.asarray(pr.tremor_phases)
+        # three sinusoids of equal amplitude a have std a sqrt(3/2): scale to tremor_std per axis
+        self._tremor_amplitude = pr.tremor_std / math.sqrt(1.5)
+        self.anchor = np.zeros(3)
+        self.escalation = 0.0
+        self.squeeze_command = 0.0
+        self.last_arm_force = np.zeros(3)
+        self.applied_force = np.zeros(3)  # the force the hand exerts on the box, last tick
+        self._tick_arm_force = np.zeros(3)
+        self._tick_velocity = np.zeros(3)
+        self._box_at_onset: np.ndarray | None = None
+        self._achieved = 0.0  # box progress along u since the partner started to lead (m)
+        self._lagging_for = 0.0  # s the box has lagged the plan beyond the tolerance
+        world.partner = self
+
+    # ------------------------------------------------------------------ trial start
+
+    def reset(self, box_position: np.ndarray) -> None:
+        """Place the hand hovering `hover_gap` off the box's +x face (the partner sees the box)."""
+        box_half = self.world.box_size / 2
+        self.anchor = np.array([
+            box_position[0] + box_half[0] + self.hand_size[0] / 2,
+            box_position[1],
+            box_position[2],
+        ])
+        start = self.anchor + np.array([self.hover_gap, 0.0, 0.0])
+        p.resetBasePositionAndOrientation(self.hand_id, start.tolist(), [0, 0, 0, 1],
+                                          physicsClientId=self.client)
+        p.resetBaseVelocity(self.hand_id, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
+        self.escalation = 0.0
+        self.squeeze_command = 0.0
+        self._box_at_onset = None
+        self._achieved = 0.0
+        self._lagging_for = 0.0
+        self.applied_force = np.zeros(3)
+        self.update_visuals()
+
+    # ------------------------------------------------------------------ the partner's plan
+
+    def transport_progress(self, t: float) -> float:
+        """Planned fraction (0..1) of the transport distance at time t (minimum jerk)."""
+        tl = self.timeline
+        return minimum_jerk((t - tl.push_onset) / self.params.transport_duration_s)
+
+    def intended_position(self, t: float) -> np.ndarray:
+        """p_int(t) (3,): where the partner means its hand to be at time t."""
+        tl = self.timeline
+        closing = min(max((t - tl.squeeze_start) / self.squeeze_ramp_s, 0.0), 1.0)
+        target = self.anchor + np.array([self.hover_gap * (1.0 - closing), 0.0, 0.0])
+        lift = minimum_jerk((t - tl.lift_start) / self.params.lift_duration_s)
+        target[2] += self.lift_height * lift
+        planned = self.params.transport_distance * self.transport_progress(t)
+        target += min(planned, self._achieved + self.params.lead_distance) * self.direction
+        return target
+
+    def squeeze_ramp(self, t: float) -> float:
+        tl = self.timeline
+        return min(max((t - tl.squeeze_start) / self.squeeze_ramp_s, 0.0), 1.0)
+
+    def tremor(self, t: float) -> np.ndarray:
+        """f_tremor(t) (3,) N: three 8-12 Hz sinusoids per axis."""
+        return self._tremor_amplitude * np.sin(self._frequencies * t + self._phases).sum(axis=1)
+
+    # ------------------------------------------------------------------ per tick
+
+    def _update_escalation(self, t: float, dt: float) -> None:
+        """e(t): grows while the box lags the partner's plan, relaxes otherwise (0..F_cap)."""
+        tl = self.timeline
+        if t < tl.push_onset:
+            return
+        box_position = self.world.box_state().position
+        if self._box_at_onset is None:
+            self._box_at_onset = box_position.copy()
+        planned = self.params.transport_distance * self.transport_progress(t)
+        achieved = float(np.dot(box_position - self._box_at_onset, self.direction))
+        self._achieved = achieved
+        rate = self.params.escalation_rate
+        if planned - achieved > self.escalation_tolerance:
+            self._lagging_for += dt
+        else:
+            self._lagging_for = 0.0
+        if self._lagging_for > self.params.escalation_delay_s:
+            self.escalation = min(self.escalation + rate * dt, self.params.push_cap)
+        else:
+            self.escalation = max(self.escalation - rate * dt, 0.0)
+
+    def arm_force(self, t: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """F_hand (3,) N (without the hand's own weight support) at time t."""
+        pr = self.params
+        spring = pr.arm_stiffness * (self.intended_position(t) - position)
+        spring -= pr.arm_damping * velocity
+        squeeze = self.squeeze_ramp(t) * self.squeeze_command
+        if squeeze > self.grip_floor:  # never ease the palm below the grip floor by leading
+            spring[0] = min(spring[0], squeeze - self.grip_floor)
+        intent = clip_norm(spring + self.escalation * self.direction, pr.push_cap)
+        tangential = math.hypot(intent[1], intent[2])
+        coupled = pr.grip_safety_margin * self.slip_load_ratio * tangential
+        grip_target = min(pr.squeeze_max, max(pr.squeeze, coupled))
+        dt = self.world.dt
+        self.squeeze_command += (dt / (self.grip_time_constant + dt)) * (
+            grip_target - self.squeeze_command
+        )
+        self.last_arm_force = intent
+        return intent + np.array([-squeeze, 0.0, 0.0]) + self.tremor(t)
+
+    def apply(self, t: float) -> None:
+        """Apply the arm's force and wrist torque for the coming tick (before stepSimulation)."""
+        position, orientation = p.getBasePositionAndOrientation(self.hand_id,
+                                                                physicsClientId=self.client)
+        velocity, angular_velocity = p.getBaseVelocity(self.hand_id, physicsClientId=self.client)
+        position = np.asarray(position)
+        self._update_escalation(t, self.world.dt)
+        force = self.arm_force(t, position, np.asarray(velocity))
+        self._tick_arm_force = force.copy()
+        self._tick_velocity = np.asarray(velocity)
+        force[2] += self.hand_mass * 9.81  # the partner carries its own hand
+        p.applyExternalForce(self.hand_id, -1, force.tolist(), position.tolist(), p.WORLD_FRAME,
+                             physicsClientId=self.client)
+        # wrist: keep the palm upright and facing -x (rotation-vector error of the orientation)
+        axis_angle = p.getAxisAngleFromQuaternion(orientation)
+        rotation_vector = np.asarray(axis_angle[0]) * axis_angle[1]
+        torque = -self.wrist_stiffness * rotation_vector
+        torque -= self.wrist_damping * np.asarray(angular_velocity)
+        p.applyExternalTorque(self.hand_id, -1, torque.tolist(), p.WORLD_FRAME,
+                              physicsClientId=self.client)
+
+    def after_step(self) -> None:
+        """The force the hand exerted on the box during the tick (recorded as `human_force`).
+
+        From the hand's own momentum balance, exact for Bullet's semi-implicit Euler step:
+        m (v_k+1 - v_k) / dt = F_arm + F_box_on_hand  =>  F_hand_on_box = F_arm - m a.
+        """
+        velocity, _ = p.getBaseVelocity(self.hand_id, physicsClientId=self.client)
+        acceleration = (np.asarray(velocity) - self._tick_velocity) / self.world.dt
+        self.applied_force = self._tick_arm_force - self.hand_mass * acceleration
+
+    # ------------------------------------------------------------------ looks
+
+    def update_visuals(self) -> None:
+        """Place the forearm between the hand and the partner's elbow (camera only)."""
+        position, _ = p.getBasePositionAndOrientation(self.hand_id, physicsClientId=self.client)
+        hand = np.asarray(position)
+        elbow = hand + np.array([0.28, 0.04, 0.06])  # forearm about level, toward the partner
+        axis = elbow - hand
+        axis /= np.linalg.norm(axis)
+        # capsule axis is local z: rotate z onto `axis`
+        z = np.array([0.0, 0.0, 1.0])
+        cross = np.cross(z, axis)
+        quat = [*cross, 1.0 + float(np.dot(z, axis))]
+        quat = (np.asarray(quat) / np.linalg.norm(quat)).tolist()
+        middle = (hand + elbow) / 2 + axis * 0.02
+        p.resetBasePositionAndOrientation(self.forearm_id, middle.tolist(), quat,
+                                          physicsClientId=self.client)

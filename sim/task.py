@@ -1,0 +1,244 @@
+"""The collaborative-transport task: directions, phases, schedule, and the physical outcome.
+
+Directions are named from the PARTNER's point of view (the paper's human faced the robot); the
+partner stands at +x looking toward the robot (-x), so its left is -y:
+
+    forward  = away from the partner, toward the robot   (-x)
+    backward = toward the partner                         (+x)
+    left     = the partner's left                         (-y)
+    right    = the partner's right                        (+y)
+
+`DIRECTION_VECTORS` is the single source of truth (unit vectors, world frame).
+
+Outcome, decided from the physical state only (box pose, the robot's torque reflex), never from
+which controller runs. Displacements are horizontal, measured from the box's position at the
+scheduled end of the lift (`Schedule.lift_end`); before then only the reflex can end a trial.
+
+- `torque_limit`: the robot's torque reflex tripped (any |tau_ext_j| above its threshold); the
+  robot stops, the trial ends at once.
+- `drop`: after the lift, the box centre is more than `drop_fraction` x lift height below its
+  lifted height (it has fallen out of the grip, or was never lifted).
+- `wrong_direction`: the box moved `wrong_direction_lateral` (0.10 m: half the success distance)
+  perpendicular to the instructed direction, or `wrong_direction_opposite` (0.05 m) against it.
+  The partner's own path stays on the instructed line (its tremor and the robot's compliance move
+  the box by a few cm at most), so 10 cm sideways or 5 cm backward of the instructed direction is
+  a box that went somewhere the partner did not lead it.
+- success: the box reached the success distance along the instructed direction (0.20 m, 0.15 m
+  forward: the paper) and no failure happened until the recording ended. A box that reaches the
+  target and then wanders off sideways is a failure (the paper counted such right-then-backward
+  trials as failures).
+- `timeout`: the recording (420 steps at 30 Hz = 14 s) ended without success and without another
+  failure. The paper had no time limit; the simulation needs an end, and 14 s is the paper's
+  recording length.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from sim.scene import positive, require
+
+DIRECTIONS = ("forward", "backward", "left", "right")
+
+DIRECTION_VECTORS: dict[str, np.ndarray] = {
+    "forward": np.array([-1.0, 0.0, 0.0]),
+    "backward": np.array([1.0, 0.0, 0.0]),
+    "left": np.array([0.0, -1.0, 0.0]),
+    "right": np.array([0.0, 1.0, 0.0]),
+}
+
+FAILURE_REASONS = ("torque_limit", "drop", "wrong_direction", "timeout")
+
+# The paper's Table I: diagonal joint stiffness K (N m/rad) and damping D (N m s/rad).
+STIFFNESS_PROFILES: dict[str, dict[str, tuple]] = {
+    "low": {"K": (70, 70, 230, 90, 30, 20, 10), "D": (7, 7, 12, 6, 2, 1, 1)},
+    "medium": {"K": (200, 200, 370, 220, 100, 40, 30), "D": (20, 20, 30, 18, 8, 3, 3)},
+    "high": {"K": (300, 300, 450, 310, 200, 110, 100), "D": (40, 40, 50, 30, 20, 10, 10)},
+}
+
+
+def direction_vector(direction: str) -> np.ndarray:
+    if direction not in DIRECTION_VECTORS:
+        raise ValueError(f"direction={direction!r}: expected one of {DIRECTIONS}")
+    return DIRECTION_VECTORS[direction].copy()
+
+
+def resolve_gains(gains) -> tuple[str, np.ndarray, np.ndarray]:
+    """Profile name ('low', 'fixed_high', ...) or dict(K=..., D=...) -> (name, K (7,), D (7,))."""
+    if isinstance(gains, str):
+        name = gains.removeprefix("fixed_")
+        if name not in STIFFNESS_PROFILES:
+            raise ValueError(f"gains={gains!r}: expected one of {tuple(STIFFNESS_PROFILES)} "
+                             "(optionally prefixed 'fixed_') or a dict with K and D")
+        profile = STIFFNESS_PROFILES[name]
+        return name, np.asarray(profile["K"], float), np.asarray(profile["D"], float)
+    if isinstance(gains, dict) and "K" in gains and "D" in gains:
+        K = np.asarray(gains["K"], dtype=float)
+        D = np.asarray(gains["D"], dtype=float)
+        if K.shape != (7,) or D.shape != (7,) or np.any(K < 0) or np.any(D < 0):
+            raise ValueError(f"gains: K and D must be 7 non-negative numbers each, got {gains!r}")
+        name = str(gains.get("name", "custom"))
+        return name, K, D
+    raise TypeError(f"gains must be a profile name or a dict with K and D, got {gains!r}")
+
+
+class Phase(IntEnum):
+    """Task phase label of each recorded step (the partner's view of the task).
+
+    APPROACH: the robot moves to the box side, the partner's hand closes in and presses.
+    LIFT: the scheduled joint lift.
+    PAUSE: lifted, the partner has not started to lead yet.
+    DETERMINATION: the partner leads (pushes toward its direction) and the box has not yet moved
+        `transport_onset_distance` along it: the direction is being conveyed.
+    TRANSPORT: the box moves along the instructed direction, until the partner's plan ends.
+    HOLD: the partner's plan has ended; it holds the box where it is.
+    """
+
+    APPROACH = 0
+    LIFT = 1
+    PAUSE = 2
+    DETERMINATION = 3
+    TRANSPORT = 4
+    HOLD = 5
+
+
+@dataclass
+class Schedule:
+    """The task's fixed script (s from the trial start); the partner adds its own delays."""
+
+    approach_end: float  # robot at the box side, pressing
+    squeeze_start: float  # the partner closes its hand and presses
+    lift_start: float
+    lift_end: float
+
+
+def schedule_from_config(cfg: dict) -> Schedule:
+    where = "sim.task.schedule"
+    schedule = Schedule(
+        approach_end=positive(cfg, "approach_end_s", where),
+        squeeze_start=positive(cfg, "squeeze_start_s", where),
+        lift_start=positive(cfg, "lift_start_s", where),
+        lift_end=positive(cfg, "lift_end_s", where),
+    )
+    if not schedule.squeeze_start < schedule.lift_start < schedule.lift_end:
+        raise ValueError(f"{where}: need squeeze_start_s < lift_start_s < lift_end_s, got {cfg}")
+    return schedule
+
+
+@dataclass
+class TaskConfig:
+    success_distance: float
+    success_distance_forward: float
+    wrong_direction_lateral: float
+    wrong_direction_opposite: float
+    drop_fraction: float
+    transport_onset_distance: float
+    lift_height: float
+    schedule: Schedule
+
+    @staticmethod
+    def from_config(cfg: dict) -> TaskConfig:
+        where = "sim.task"
+        return TaskConfig(
+            success_distance=positive(cfg, "success_distance", where),
+            success_distance_forward=positive(cfg, "success_distance_forward", where),
+            wrong_direction_lateral=positive(cfg, "wrong_direction_lateral", where),
+            wrong_direction_opposite=positive(cfg, "wrong_direction_opposite", where),
+            drop_fraction=positive(cfg, "drop_fraction", where),
+            transport_onset_distance=positive(cfg, "transport_onset_distance", where),
+            lift_height=positive(cfg, "lift_height", where),
+            schedule=schedule_from_config(require(cfg, "schedule", where)),
+        )
+
+    def success_distance_for(self, direction: str) -> float:
+        return self.success_distance_forward if direction == "forward" else self.success_distance
+
+
+class OutcomeTracker:
+    """Watches the physical state step by step and decides the trial's outcome.
+
+    Call `update(t, box_position, reflex_tripped)` after every 30 Hz step; `failure_reason` is set
+    at the first failure (then `done` is True); `finish()` at the end of the recording returns
+    (success, failure_reason).
+    """
+
+    def __init__(self, task: TaskConfig, direction: str, box_rest_position: np.ndarray) -> None:
+        self.task = task
+        self.direction = direction
+        self.u = direction_vector(direction)
+        self.success_distance = task.success_distance_for(direction)
+        self.box_rest_height = float(box_rest_position[2])
+        self.reference: np.ndarray | None = None  # box position at the scheduled end of the lift
+        self.failure_reason: str | None = None
+        self.reached = False
+        self.max_along = 0.0
+
+    @property
+    def done(self) -> bool:
+        return self.failure_reason is not None
+
+    def displacement(self, box_position: np.ndarray) -> tuple[float, float]:
+        """(along, perpendicular) horizontal displacement (m) from the lift-end reference."""
+        if self.reference is None:
+            return 0.0, 0.0
+        delta = np.asarray(box_position, dtype=float) - self.reference
+        delta[2] = 0.0
+        along = float(np.dot(delta, self.u))
+        perpendicular = float(np.linalg.norm(delta - along * self.u))
+        return along, perpendicular
+
+    def update(self, t: float, box_position: np.ndarray, reflex_tripped: bool) -> str | None:
+        """Advance to time t (s); returns the failure reason if one happened now or before."""
+        if self.done:
+            return self.failure_reason
+        if reflex_tripped:
+            self.failure_reason = "torque_limit"
+            return self.failure_reason
+        task = self.task
+        if t < task.schedule.lift_end:
+            return None
+        if self.reference is None:
+            self.reference = np.asarray(box_position, dtype=float).copy()
+        lifted_height = self.box_rest_height + task.lift_height
+        if box_position[2] < lifted_height - task.drop_fraction * task.lift_height:
+            self.failure_reason = "drop"
+            return self.failure_reason
+        along, perpendicular = self.displacement(box_position)
+        self.max_along = max(self.max_along, along)
+        if perpendicular > task.wrong_direction_lateral or along < -task.wrong_direction_opposite:
+            self.failure_reason = "wrong_direction"
+            return self.failure_reason
+        if along >= self.success_distance:
+            self.reached = True
+        return None
+
+    def finish(self) -> tuple[bool, str | None]:
+        """(success, failure_reason) at the end of the recording."""
+        if self.failure_reason is not None:
+            return False, self.failure_reason
+        if self.reached:
+            return True, None
+        self.failure_reason = "timeout"
+        return False, self.failure_reason
+
+
+def phase_at(t: float, partner, transport_started: bool, task: TaskConfig) -> Phase:
+    """The phase label at time t from the partner's timeline and whether the box has started
+    to move along the instructed direction (latched by the caller once it moved
+    `transport_onset_distance`)."""
+    schedule = task.schedule
+    timeline = partner.timeline
+    if t < schedule.lift_start:
+        return Phase.APPROACH
+    if t < schedule.lift_end:
+        return Phase.LIFT
+    if t < timeline.push_onset:
+        return Phase.PAUSE
+    if t >= timeline.transport_end:
+        return Phase.HOLD
+    if not transport_started:
+        return Phase.DETERMINATION
+    return Phase.TRANSPORT

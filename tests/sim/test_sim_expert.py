@@ -1,0 +1,98 @@
+"""The scripted controllers in the world: the expert succeeds, hold and wrong fail for physical
+reasons, runs are deterministic, and the recording has the episode table's shapes and dtypes.
+
+Fast versions only (rendering off, one trial per direction); the 8-trials-per-direction check at
+both Table I profiles is `python -m sim.rollout --check` (see the module)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from sim_test_utils import load_configs
+
+from sim.expert import ScriptedController, pad_force_from_torque
+from sim.rollout import run_expert_eval, run_trial
+from sim.task import DIRECTIONS, Phase
+
+PHYSICAL_FAILURES = {"torque_limit", "wrong_direction", "drop"}
+
+
+def test_expert_succeeds_in_every_direction_at_high_stiffness():
+    sim_cfg, human_cfg = load_configs()
+    results = run_expert_eval(sim_cfg, human_cfg, "expert", "high", 1, seed=11)
+    failed = [t for t in results["trials"] if not t["success"]]
+    assert not failed, failed
+    for trial in results["trials"]:
+        # a follower keeps the force conflict far below the reflex thresholds
+        assert max(trial["peak_abs_external_torque"]) < 15.0
+
+
+@pytest.mark.parametrize("controller", ["hold", "wrong"])
+def test_hold_and_wrong_fail_for_physical_reasons(controller):
+    sim_cfg, human_cfg = load_configs()
+    for direction in DIRECTIONS:
+        _, meta = run_trial(sim_cfg, human_cfg, direction, "high", 21, controller,
+                            record=False, render=False)
+        assert not meta["success"], (controller, direction)
+        assert meta["failure_reason"] in PHYSICAL_FAILURES | {"timeout"}, meta["failure_reason"]
+        if controller == "wrong":
+            assert meta["failure_reason"] in PHYSICAL_FAILURES
+
+
+def test_same_seed_same_record_and_episode_table_shapes():
+    sim_cfg, human_cfg = load_configs()
+    sim_cfg["camera"].update(width=32, height=24, renderer="tiny")
+    first, meta = run_trial(sim_cfg, human_cfg, "right", "low", 7, "expert", render=True)
+    second, _ = run_trial(sim_cfg, human_cfg, "right", "low", 7, "expert", render=True)
+    assert set(first) == set(second)
+    for key in first:
+        np.testing.assert_array_equal(first[key], second[key], err_msg=key)
+    other, _ = run_trial(sim_cfg, human_cfg, "right", "low", 8, "expert", render=False)
+    assert not np.array_equal(first["external_torque"], other["external_torque"])
+
+    T = meta["length"]
+    assert T == sim_cfg["episode_steps"] == 420 and meta["success"]
+    expected = {
+        "image": ((T, 24, 32, 3), np.uint8),
+        "external_torque": ((T, 7), np.float32),
+        "joint_position": ((T, 7), np.float32),
+        "joint_velocity": ((T, 7), np.float32),
+        "joint_target": ((T, 7), np.float32),
+        "stiffness": ((T, 7), np.float32),
+        "damping": ((T, 7), np.float32),
+        "box_pose": ((T, 7), np.float32),
+        "human_force": ((T, 3), np.float32),
+        "phase": ((T,), np.int8),
+    }
+    for key, (shape, dtype) in expected.items():
+        assert first[key].shape == shape and first[key].dtype == dtype, key
+    np.testing.assert_array_equal(first["stiffness"][0], [70, 70, 230, 90, 30, 20, 10])
+    assert first["image"].std() > 5  # a real picture, not a blank frame
+    assert int(first["phase"][0]) == Phase.APPROACH
+    for key in ("direction", "stiffness_profile", "seed", "human_model", "success",
+                "failure_reason", "box_displacement", "peak_abs_external_torque", "duration_s"):
+        assert key in meta
+
+
+def test_pad_force_from_torque_inverts_the_static_map():
+    sim_cfg, _ = load_configs()
+    import pybullet as p
+
+    from sim.robot import FR3
+
+    client = p.connect(p.DIRECT)
+    try:
+        robot = FR3(client)
+        q = np.asarray(sim_cfg["expert"]["rest_q"], dtype=float)
+        jacobian = robot.jacobian(q)
+        force = np.array([-7.0, 3.0, -1.5])
+        tau = jacobian.T @ np.concatenate([force, np.zeros(3)])
+        np.testing.assert_allclose(pad_force_from_torque(jacobian, tau), force, atol=1e-9)
+    finally:
+        p.disconnect(client)
+
+
+def test_controller_rejects_unknown_kind():
+    sim_cfg, _ = load_configs()
+    with pytest.raises(ValueError, match="controller="):
+        ScriptedController("teleop", None, sim_cfg, np.zeros(3))
