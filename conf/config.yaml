@@ -2,6 +2,7 @@
 # One folder per concern; presets size the whole pipeline; +exp=... picks a condition.
 defaults:
   - config_schema          # typed schema (pact/config.py): bad overrides fail before a run starts
+  - _self_                 # this file's values first, so presets and exps can override them
   - paths: default
   - hydra: default
   - data: default
@@ -13,7 +14,6 @@ defaults:
   - logger: wandb
   - eval: default
   - preset: small          # smoke | small | paper
-  - _self_
 
 seed: 0
 # An exported policy directory for calibrate/eval, or a scripted policy (expert, hold, wrong).

@@ -656,6 +656,7 @@ def collect(cfg: DictConfig) -> Path:
     return store
 
 
+run = collect  # the name every stage module exposes (pact.pipeline calls run)
 main = entry_point(collect)
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ devices: auto
 strategy: auto             # Lightning picks DDP across several GPUs / nodes
 num_nodes: 1
 val_check_interval: 1000   # optimiser steps between validations
+limit_val_batches: null    # validation batches per check (null: the whole validation split)
 log_every_n_steps: 10
 gradient_clip_val: null
 num_workers: 2

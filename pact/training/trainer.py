@@ -20,6 +20,7 @@ TRAINER_KEYS = {
     "kl_warmup_steps", "precision", "accelerator", "devices", "strategy", "num_nodes",
     "val_check_interval", "log_every_n_steps", "gradient_clip_val", "num_workers",
     "checkpoint_every_n_steps", "plot_samples", "progress_bar", "deterministic",
+    "limit_val_batches",
 }
 
 
@@ -79,6 +80,8 @@ def build_trainer(trainer_cfg: dict[str, Any], run_dir: str | Path, logger: Any 
         # Validation every N optimiser steps whatever the epoch length (epochs are arbitrary).
         val_check_interval=min(int(val_every), max_steps) if val_every else None,
         check_val_every_n_epoch=None if val_every else 1,
+        # Validation batches per check (null: all); CPU presets look at a few.
+        limit_val_batches=trainer_cfg.get("limit_val_batches") or 1.0,
         log_every_n_steps=int(trainer_cfg.get("log_every_n_steps", 10)),
         gradient_clip_val=trainer_cfg.get("gradient_clip_val"),
         deterministic=trainer_cfg.get("deterministic", False),
