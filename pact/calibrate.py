@@ -73,6 +73,15 @@ def calibration_hash(cfg: DictConfig, policy_path: Path) -> str:
                        cfg.data.name, cfg.seed)
 
 
+def up_to_date(cfg: DictConfig) -> bool:
+    policy_path = resolve_policy_path(cfg, "cvae")
+    out_path = policy_path / CALIBRATION_NAME
+    if not (out_path.is_file() and (policy_path / "config.json").is_file()):
+        return False
+    return read_json(out_path, "calibration").get("config_hash") == calibration_hash(cfg,
+                                                                                     policy_path)
+
+
 def run(cfg: DictConfig) -> Path:
     from pact.data import load_episode, read_manifest, store_dir_of
     from pact.model import load_policy

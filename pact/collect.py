@@ -656,6 +656,24 @@ def collect(cfg: DictConfig) -> Path:
     return store
 
 
+def up_to_date(cfg: DictConfig) -> bool:
+    """The store is complete, made under this config, and every listed file is there."""
+    store = store_dir_of(cfg)
+    if not (store / MANIFEST_NAME).is_file():
+        return False
+    try:
+        manifest = read_manifest(store)
+    except DatasetError:
+        return False
+    return (
+        bool(manifest.get("complete"))
+        and manifest["config_hash"] == hash_config(collection_config(cfg))
+        and all((store / e["file"]).is_file()
+                and (store / e["file"]).stat().st_size == e.get("bytes", -1)
+                for e in manifest["episodes"])
+    )
+
+
 run = collect  # the name every stage module exposes (pact.pipeline calls run)
 main = entry_point(collect)
 

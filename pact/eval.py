@@ -27,6 +27,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from pact.cli import PactError, entry_point
+from pact.faults import PROBABILITY_KEYS
 from pact.layout import eval_dir, resolve_policy_path
 from pact.utils import (
     atomic_write_json,
@@ -117,8 +118,10 @@ def run_policy_trial(policy, spec: dict[str, Any], settings: dict[str, Any]) -> 
         step, done = 0, False
         while not done:
             image, torque = injector.observation(obs.get("image"), obs["external_torque"])
+            usable_results = runtime.events["inference"]
             record = runtime.on_observation(step, image, torque,
                                             extra_delay_steps=injector.extra_delay_steps())
+            injector.count_late(runtime.events["inference"] > usable_results)
             if record.applied_from_step is not None:
                 sigma_norm = record.sigma_norm
             q_target = runtime.joint_target(step)
@@ -220,6 +223,13 @@ def _settings(cfg: DictConfig) -> dict[str, Any]:
         "policy": str(cfg.policy) if scripted else None, "policy_path": None, "gains": None,
     }
     if scripted:
+        if any(settings["faults"].get(key, 0) for key in PROBABILITY_KEYS):
+            # The faults act on the policy runtime's inputs; the scripted controller runs
+            # without it, so its results would silently be fault-free.
+            raise PactError(f"eval.faults={settings['faults']} applies to learned policies "
+                            f"only; policy={cfg.policy} runs the scripted controller without "
+                            "the policy runtime. Drop eval.faults (eval=default) or pass "
+                            "policy=<exported policy dir>")
         if cfg.controller.kind != "fixed":
             raise PactError(f"policy={cfg.policy} runs at fixed gains; pick "
                             "controller=fixed_low|fixed_medium|fixed_high (or +exp=expert)")
@@ -251,14 +261,34 @@ def _policy_fingerprint(settings: dict[str, Any]) -> Any:
     return read_json(info, "training record")["config_hash"] if info.exists() else str(path)
 
 
+def eval_hash(settings: dict[str, Any]) -> str:
+    """What decides the trials' outcomes (the trial seeds are checked per trial)."""
+    return config_hash(settings["sim"], settings["human"], settings["controller"],
+                       settings["faults"], settings["calibration"], settings["delay_by_latency"],
+                       _policy_fingerprint(settings), settings["gains"], settings["policy"])
+
+
+def up_to_date(cfg: DictConfig) -> bool:
+    """results.json holds every planned trial, run under this config."""
+    path = output_dir_of(cfg) / "results.json"
+    if not path.is_file():
+        return False
+    try:
+        digest = eval_hash(_settings(cfg))
+    except PactError:
+        return False
+    results = read_json(path, "eval results")
+    planned = [(s["index"], s["seed"]) for s in trial_plan(cfg)]
+    done = [(t.get("index"), t.get("seed")) for t in results.get("trials", [])]
+    return results.get("config_hash") == digest and done == planned
+
+
 def run(cfg: DictConfig) -> Path:
     settings = _settings(cfg)
     out_dir = output_dir_of(cfg)
     trials_dir = out_dir / "trials"
     trials_dir.mkdir(parents=True, exist_ok=True)
-    digest = config_hash(settings["sim"], settings["human"], settings["controller"],
-                         settings["faults"], settings["calibration"], settings["delay_by_latency"],
-                         _policy_fingerprint(settings), settings["gains"], settings["policy"])
+    digest = eval_hash(settings)
     plan = trial_plan(cfg)
     first_of_direction = {d: min(s["index"] for s in plan if s["direction"] == d)
                           for d in cfg.eval.directions}

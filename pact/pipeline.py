@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 
 from hydra.core.hydra_config import HydraConfig
@@ -64,10 +63,10 @@ def compose_stage(overrides: list[str], exp: str | None) -> DictConfig:
         return compose(config_name="config", overrides=[*overrides, *extra])
 
 
-def _stage_fn(module: str) -> Callable[[DictConfig], object]:
+def _stage_module(module: str):
     import importlib
 
-    return importlib.import_module(f"pact.{module}").run
+    return importlib.import_module(f"pact.{module}")
 
 
 def _table(status: dict[str, str], seconds: dict[str, float]) -> Table:
@@ -81,7 +80,7 @@ def _table(status: dict[str, str], seconds: dict[str, float]) -> Table:
     return table
 
 
-def run(cfg: DictConfig) -> dict[str, float]:
+def run(cfg: DictConfig) -> dict[str, str]:
     console = Console()
     wanted = list(cfg.pipeline.stages)
     unknown = sorted(set(wanted) - {s.name for s in STAGES})
@@ -99,12 +98,31 @@ def run(cfg: DictConfig) -> dict[str, float]:
         console.rule(f"[bold]{stage.name}")
         start = time.perf_counter()
         stage_cfg = compose_stage(overrides, stage.exp)
-        result = _stage_fn(stage.module)(stage_cfg)
+        module = _stage_module(stage.module)
+        if module.up_to_date(stage_cfg):
+            status[stage.name] = "skipped (up to date)"
+            seconds[stage.name] = time.perf_counter() - start
+            continue
+        result = module.run(stage_cfg)
         seconds[stage.name] = time.perf_counter() - start
         status[stage.name] = "done"
         log.info("stage %s -> %s (%.1f s)", stage.name, result, seconds[stage.name])
     console.print(_table(status, seconds))
-    return seconds
+    _print_outcome(console, compose_stage(overrides, None))
+    return status
+
+
+def _print_outcome(console: Console, cfg: DictConfig) -> None:
+    """The table of the three conditions and where the report is."""
+    from pact import layout
+
+    report = layout.report_dir(cfg) / "report.md"
+    rows = [layout.eval_dir(cfg, exp) / "results.md" for exp in ("proposed", "ablation", "factr")]
+    lines = [path.read_text().splitlines() for path in rows if path.is_file()]
+    if lines:
+        console.print("\n".join([*lines[0][:2], *(table[2] for table in lines)]))
+    if report.is_file():
+        console.print(f"report: {report}")
 
 
 main = entry_point(run)

@@ -44,6 +44,18 @@ def _dataset_hash(cfg: DictConfig) -> str:
     return str(manifest["config_hash"])
 
 
+def up_to_date(cfg: DictConfig) -> bool:
+    """The exported policy was trained under this config and dataset."""
+    info_path = train_dir(cfg) / "policy" / TRAIN_INFO
+    if not info_path.is_file():
+        return False
+    try:
+        digest = train_hash(cfg, _dataset_hash(cfg))
+    except PactError:
+        return False
+    return read_json(info_path, "training record").get("config_hash") == digest
+
+
 def run(cfg: DictConfig) -> Path:
     import lightning.pytorch as pl
 
