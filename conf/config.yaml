@@ -39,4 +39,13 @@ pipeline:
 bench:
   repeats: 20
   warmup: 3
-  sizes: [smoke, small, paper]
+  sizes: [smoke, small, paper]   # model sizes whose inference and training are measured
+  sections: null                 # null: all (inference, control, simulation, training, collection)
+  paper_repeats: 3               # a paper-size M = 10 sample takes about 1 s on this CPU
+  threads: 1                     # torch threads per measured process (2 thrash on 2 shared cores)
+  thread_sweep: [1, 2]
+  isolate: true                  # one process per job, so each peak RSS is its own
+  train_steps: 5
+  max_cpu_train_batch: 8         # paper-size training batch on CPU (the preset's is recorded too)
+  control_ticks: 2000
+  collect_episodes: 1

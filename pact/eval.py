@@ -28,7 +28,7 @@ from omegaconf import DictConfig
 
 from pact.cli import PactError, entry_point
 from pact.faults import PROBABILITY_KEYS
-from pact.layout import eval_dir, resolve_policy_path
+from pact.layout import eval_dir, multirun_job_dir, resolve_policy_path
 from pact.utils import (
     atomic_write_json,
     atomic_write_text,
@@ -54,16 +54,7 @@ def trial_plan(cfg: DictConfig) -> list[dict[str, Any]]:
 
 def output_dir_of(cfg: DictConfig) -> Path:
     """A multirun job writes into its own Hydra sub-directory; a single run into the layout."""
-    try:
-        from hydra.core.hydra_config import HydraConfig
-        from hydra.types import RunMode
-
-        hydra_cfg = HydraConfig.get()
-        if hydra_cfg.mode == RunMode.MULTIRUN:
-            return Path(hydra_cfg.runtime.output_dir)
-    except ValueError:
-        pass
-    return eval_dir(cfg)
+    return multirun_job_dir() or eval_dir(cfg)
 
 
 # --------------------------------------------------------------------------- one learned trial

@@ -15,6 +15,23 @@ TRAIN_RUN_OF_MODEL_KIND = {"cvae": "train_proposed", "deterministic": "train_fac
 MODEL_KIND_OF_EXP = {"proposed": "cvae", "ablation": "cvae", "factr": "deterministic"}
 
 
+def multirun_job_dir() -> Path | None:
+    """The Hydra job directory when running inside a multirun sweep (``-m``), else None.
+
+    Sweep jobs must not share the preset's single-run directories, so each writes into its own.
+    """
+    try:
+        from hydra.core.hydra_config import HydraConfig
+        from hydra.types import RunMode
+
+        hydra_cfg = HydraConfig.get()
+    except (ImportError, ValueError):  # not running under a Hydra app
+        return None
+    if hydra_cfg.mode == RunMode.MULTIRUN:
+        return Path(hydra_cfg.runtime.output_dir)
+    return None
+
+
 def runs_dir(cfg: DictConfig) -> Path:
     return Path(str(cfg.paths.runs_dir)).expanduser().resolve() / str(cfg.preset_name)
 

@@ -18,12 +18,17 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from pact.cli import PactError, entry_point
-from pact.layout import train_dir
+from pact.layout import multirun_job_dir, train_dir
 from pact.loggers import lightning_logger
 from pact.utils import atomic_write_json, config_hash, git_commit, read_json, to_container
 
 log = logging.getLogger(__name__)
 TRAIN_INFO = "train.json"
+
+
+def run_dir_of(cfg: DictConfig) -> Path:
+    """A sweep job (``-m``) trains in its own Hydra directory; a single run in the layout's."""
+    return multirun_job_dir() or train_dir(cfg)
 
 
 def train_hash(cfg: DictConfig, dataset_hash: str) -> str:
@@ -46,7 +51,7 @@ def _dataset_hash(cfg: DictConfig) -> str:
 
 def up_to_date(cfg: DictConfig) -> bool:
     """The exported policy was trained under this config and dataset."""
-    info_path = train_dir(cfg) / "policy" / TRAIN_INFO
+    info_path = run_dir_of(cfg) / "policy" / TRAIN_INFO
     if not info_path.is_file():
         return False
     try:
@@ -62,7 +67,7 @@ def run(cfg: DictConfig) -> Path:
     from pact.data.datamodule import EpisodeDataModule
     from pact.training import build_module, build_trainer, export_policy
 
-    run_dir = train_dir(cfg)
+    run_dir = run_dir_of(cfg)
     policy_path = run_dir / "policy"
     digest = train_hash(cfg, _dataset_hash(cfg))
     info_path = policy_path / TRAIN_INFO

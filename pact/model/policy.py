@@ -9,9 +9,11 @@ An exported policy is a directory with three files:
 
 from __future__ import annotations
 
+import ctypes
 import json
 import os
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
@@ -97,6 +99,10 @@ def load_policy(path: str | Path, device: str | torch.device = "cpu") -> Policy:
         state = load_file(str(weights_path), device="cpu")
     except SafetensorError as err:
         raise ValueError(f"{weights_path}: not a valid safetensors file ({err})") from None
+    for key, tensor in state.items():
+        # A damaged or tampered tensor would turn every inference into a fault: refuse it here.
+        if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+            raise ValueError(f"{weights_path}: tensor {key!r} has non-finite values")
     net = PolicyNet(config)
     try:
         net.load_state_dict(state)
@@ -105,11 +111,44 @@ def load_policy(path: str | Path, device: str | torch.device = "cpu") -> Policy:
     return Policy(net, stats, device=device)
 
 
+# glibc malloc settings for inference processes (see keep_freed_heap): blocks below 64 MB come
+# from the heap, and up to 256 MB of freed heap stays mapped for the next call.
+_MALLOC_MMAP_THRESHOLD = -3  # mallopt parameter numbers, from glibc's malloc.h
+_MALLOC_TRIM_THRESHOLD = -1
+_HEAP_KEPT = {"done": False}
+
+
+def keep_freed_heap() -> bool:
+    """Keep freed activation memory mapped between inference calls (Linux glibc; else no-op).
+
+    Each ``sample`` allocates and frees a few MB of activations. By default glibc mmaps blocks
+    over 128 kB and trims the freed top of the heap, so every call page-faults its memory back
+    in: about 3000 minor faults per M = 10 call at the small size, 15-20 % of its CPU time
+    (measured with ``python -m pact.bench``; results are unchanged, only where memory lives).
+    Returns whether the setting was applied (once per process).
+    """
+    if _HEAP_KEPT["done"]:
+        return True
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None)
+        if not hasattr(libc, "gnu_get_libc_version"):  # musl and others: leave them be
+            return False
+        applied = (libc.mallopt(_MALLOC_MMAP_THRESHOLD, 64 << 20) == 1
+                   and libc.mallopt(_MALLOC_TRIM_THRESHOLD, 256 << 20) == 1)
+    except (OSError, AttributeError):
+        return False
+    _HEAP_KEPT["done"] = applied
+    return applied
+
+
 class Policy:
     """A trained policy on raw observations; all chunks it returns are in normalised units."""
 
     def __init__(self, net: PolicyNet, stats: NormStats, device: str | torch.device = "cpu"):
         check_stats_match(net.config, stats, "Policy")
+        keep_freed_heap()
         self.device = torch.device(device)
         self.net = net.to(self.device).eval()
         self.stats = stats

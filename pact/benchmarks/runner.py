@@ -1,0 +1,165 @@
+"""The bench's plan: which measurement runs, with which plain arguments, in which process.
+
+Each job (a section, or a section at one model size) runs in a fresh spawned process by default
+(``bench.isolate``), so its peak resident memory is its own and no section warms the caches of
+the next. Jobs get plain values only; the parent resolves the config.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from typing import Any
+
+from omegaconf import DictConfig
+
+from pact.cli import PactError
+from pact.utils import to_container
+
+SECTIONS = ("inference", "control", "simulation", "training", "collection")
+# Sizes whose CPU figures take seconds per call get fewer repeats (bench.paper_repeats).
+SLOW_SIZES = ("paper",)
+
+
+@dataclass
+class Job:
+    key: str  # "inference/small", "control", ...
+    function: str  # "module:function" under pact.benchmarks
+    kwargs: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class BenchSettings:
+    repeats: int
+    warmup: int
+    paper_repeats: int
+    sizes: list[str]
+    sections: list[str]
+    threads: int
+    thread_sweep: list[int]
+    isolate: bool
+    train_steps: int
+    max_cpu_train_batch: int | None
+    control_ticks: int
+    collect_episodes: int
+
+    @classmethod
+    def from_config(cls, cfg: DictConfig) -> BenchSettings:
+        bench = cfg.get("bench") or {}
+
+        def get(key: str, default: Any) -> Any:
+            value = bench.get(key, default)
+            return default if value is None else value
+
+        sections = list(get("sections", list(SECTIONS)))
+        unknown = [s for s in sections if s not in SECTIONS]
+        if unknown:
+            raise PactError(f"bench.sections={sections}: unknown {unknown}; expected some of "
+                            f"{list(SECTIONS)}")
+        settings = cls(
+            repeats=int(get("repeats", 20)), warmup=int(get("warmup", 3)),
+            paper_repeats=int(get("paper_repeats", 3)),
+            sizes=[str(s) for s in get("sizes", ["smoke", "small", "paper"])],
+            sections=sections, threads=int(get("threads", 1)),
+            thread_sweep=[int(t) for t in get("thread_sweep", [1, 2])],
+            isolate=bool(get("isolate", True)), train_steps=int(get("train_steps", 5)),
+            max_cpu_train_batch=bench.get("max_cpu_train_batch", 8),
+            control_ticks=int(get("control_ticks", 2000)),
+            collect_episodes=int(get("collect_episodes", 1)),
+        )
+        for key in ("repeats", "paper_repeats", "threads", "train_steps", "control_ticks",
+                    "collect_episodes"):
+            if getattr(settings, key) < 1:
+                raise PactError(f"bench.{key}={getattr(settings, key)}: must be >= 1")
+        if settings.warmup < 0:
+            raise PactError(f"bench.warmup={settings.warmup}: must be >= 0")
+        return settings
+
+    def repeats_for(self, size: str) -> tuple[int, int]:
+        """(repeats, warm-up) at one size: the slow sizes get paper_repeats and one warm-up."""
+        if size in SLOW_SIZES:
+            return min(self.repeats, self.paper_repeats), min(self.warmup, 1)
+        return self.repeats, self.warmup
+
+
+def plan_jobs(cfg: DictConfig, settings: BenchSettings, specs: dict[str, dict[str, Any]]
+              ) -> list[Job]:
+    """The jobs of the chosen sections; sizes come from ``specs`` (pact.benchmarks.sizes)."""
+    sim, human = to_container(cfg.sim), to_container(cfg.human)
+    controller, model = to_container(cfg.controller), to_container(cfg.model)
+    num_samples = int(cfg.controller.get("num_samples", 10))
+    seed = int(cfg.seed)
+    jobs: list[Job] = []
+    for section in settings.sections:
+        if section == "inference":
+            for size, spec in specs.items():
+                repeats, warmup = settings.repeats_for(size)
+                # The run's own size also sweeps thread counts (cheap sizes only).
+                sweep = (settings.thread_sweep if size == str(cfg.preset_name)
+                         and size not in SLOW_SIZES else [])
+                jobs.append(Job(f"inference/{size}", "inference:bench_inference", dict(
+                    model=spec["model"], camera=spec["camera"], repeats=repeats, warmup=warmup,
+                    num_samples=num_samples, threads=settings.threads, thread_sweep=sweep)))
+        elif section == "control":
+            jobs.append(Job("control", "control:bench_control", dict(
+                controller_cfg=controller, repeats=settings.repeats, warmup=settings.warmup,
+                ticks=settings.control_ticks, num_samples=num_samples,
+                chunk_size=int(cfg.model.chunk_size))))
+        elif section == "simulation":
+            jobs.append(Job("simulation", "simulation:bench_simulation", dict(
+                sim_cfg=sim, human_cfg=human, controller_cfg=controller, model=model,
+                seed=seed)))
+        elif section == "training":
+            for size, spec in specs.items():
+                repeats, warmup = settings.repeats_for(size)
+                jobs.append(Job(f"training/{size}", "training:bench_training", dict(
+                    model=spec["model"], trainer=spec["trainer"],
+                    steps=min(settings.train_steps, repeats), warmup=min(warmup, 1),
+                    # Only the slow sizes are capped: smoke and small train on CPUs as set.
+                    max_cpu_batch=(settings.max_cpu_train_batch if size in SLOW_SIZES
+                                   else None), threads=settings.threads,
+                    seed=seed)))
+        elif section == "collection":
+            jobs.append(Job("collection", "collection:bench_collection", dict(
+                data=to_container(cfg.data), sim_cfg=sim, human_cfg=human, seed=seed,
+                episodes=settings.collect_episodes)))
+    return jobs
+
+
+def run_job(job: Job, threads: int) -> dict[str, Any]:
+    """Run one job here; adds its wall time and this process's peak RSS (MB)."""
+    from pact.benchmarks.timing import peak_rss_mb, set_threads
+
+    set_threads(threads)
+    module_name, function_name = job.function.split(":")
+    function = getattr(importlib.import_module(f"pact.benchmarks.{module_name}"), function_name)
+    started = time.perf_counter()
+    result = function(**job.kwargs)
+    result["job_wall_s"] = time.perf_counter() - started
+    result["peak_rss_mb"] = peak_rss_mb()
+    return result
+
+
+def run_jobs(jobs: list[Job], settings: BenchSettings, echo=print) -> dict[str, dict[str, Any]]:
+    """{job key: result or {"error": ...}}; every job runs even when an earlier one failed."""
+    results: dict[str, dict[str, Any]] = {}
+    context = get_context("spawn")
+    for job in jobs:
+        started = time.perf_counter()
+        echo(f"bench: {job.key} ...")
+        try:
+            if settings.isolate:
+                with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
+                    results[job.key] = pool.submit(run_job, job, settings.threads).result()
+            else:
+                results[job.key] = run_job(job, settings.threads)
+            results[job.key]["isolated"] = settings.isolate
+        except Exception as err:  # reported in bench.json, raised after the others ran
+            results[job.key] = {"error": f"{type(err).__name__}: {err}",
+                                "traceback": traceback.format_exc(limit=8)}
+        echo(f"bench: {job.key} done in {time.perf_counter() - started:.1f} s")
+    return results

@@ -1,0 +1,102 @@
+"""Training speed: seconds per optimiser step and samples per second at a preset's size.
+
+A Lightning Trainer from ``pact.training.build_trainer`` runs ``PolicyModule.training_step`` on
+synthetic batches held in memory (so data loading is not measured), with the preset's optimiser,
+precision and accelerator. A callback times each step from batch start to batch end: forward,
+backward and the AdamW step. On a CPU the paper size's batch is capped
+(``bench.max_cpu_train_batch``, default 8): its batch of 128 at ViT-B size takes minutes a step
+there; samples per second is the figure that carries over.
+"""
+
+from __future__ import annotations
+
+import logging
+import tempfile
+import time
+import warnings
+from typing import Any
+
+from pact.benchmarks.sizes import describe, model_config, unit_stats
+from pact.benchmarks.timing import peak_rss_mb, set_threads, summarise
+
+
+def synthetic_batch(config, batch_size: int, seed: int) -> dict[str, Any]:
+    """A batch shaped like pact.data's: image (B, 3, S, S) in [0, 1], z-scored torque/actions."""
+    import torch
+
+    generator = torch.Generator().manual_seed(seed)
+    size, k1 = config.image_size, config.chunk_size
+    is_pad = torch.zeros(batch_size, k1, dtype=torch.bool)
+    is_pad[0, k1 // 2:] = True  # one chunk runs past its episode's end, as real batches do
+    return {
+        "image": torch.rand(batch_size, 3, size, size, generator=generator),
+        "external_torque": torch.randn(batch_size, config.torque_dim, generator=generator),
+        "action": torch.randn(batch_size, k1, config.action_dim, generator=generator),
+        "action_is_pad": is_pad,
+    }
+
+
+def bench_training(model: dict[str, Any], trainer: dict[str, Any], steps: int, warmup: int,
+                   max_cpu_batch: int | None, threads: int = 1, seed: int = 0
+                   ) -> dict[str, Any]:
+    import lightning.pytorch as pl
+    import torch
+    from lightning.pytorch.callbacks import ModelSummary
+    from torch.utils.data import DataLoader
+
+    from pact.training import build_module, build_trainer
+
+    set_threads(threads)
+    logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
+    warnings.filterwarnings("ignore", module="lightning")
+    cuda = torch.cuda.is_available() and trainer.get("accelerator", "auto") in ("auto", "gpu",
+                                                                                "cuda")
+    preset_batch = int(trainer["batch_size"])
+    batch_size = preset_batch
+    if not cuda and max_cpu_batch:
+        batch_size = min(preset_batch, int(max_cpu_batch))
+    config = model_config(model)
+    total = max(0, warmup) + steps
+    trainer_cfg = {**trainer, "max_steps": total, "checkpoint_every_n_steps": None,
+                   "plot_samples": False, "progress_bar": False, "val_check_interval": None,
+                   "log_every_n_steps": max(1, total), "batch_size": batch_size,
+                   "devices": 1 if cuda else trainer.get("devices", "auto"),
+                   "strategy": "auto"}
+    pl.seed_everything(seed, verbose=False)
+    module = build_module(config.to_dict(), trainer_cfg, unit_stats(config), seed=seed)
+    batches = [synthetic_batch(config, batch_size, seed + i) for i in range(total)]
+    durations: list[float] = []
+
+    class StepTimer(pl.Callback):
+        def on_train_batch_start(self, trainer, pl_module, batch, batch_idx):
+            if cuda:
+                torch.cuda.synchronize()
+            self.start = time.perf_counter()
+
+        def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx):
+            if cuda:
+                torch.cuda.synchronize()
+            durations.append(time.perf_counter() - self.start)
+
+    if cuda:
+        torch.cuda.reset_peak_memory_stats()
+    with tempfile.TemporaryDirectory(prefix="pact-bench-train-") as run_dir:
+        fit = build_trainer(trainer_cfg, run_dir, logger=False, extra_callbacks=[StepTimer()])
+        # The model summary is noise here (and counts FLOPs with an extra forward pass).
+        fit.callbacks[:] = [c for c in fit.callbacks if not isinstance(c, ModelSummary)]
+        fit.fit(module, train_dataloaders=DataLoader(batches, batch_size=None, shuffle=False))
+    timed = durations[max(0, warmup):]
+    if not timed:
+        raise RuntimeError(f"training ran {len(durations)} steps, none after {warmup} warm-up")
+    step = summarise(timed, scale=1.0, unit="s")
+    out = {
+        "model": describe(config), "parameters": int(sum(p.numel() for p in module.parameters())),
+        "device": "cuda" if cuda else "cpu", "precision": str(trainer.get("precision")),
+        "batch_size": batch_size, "preset_batch_size": preset_batch,
+        "seconds_per_step": step,
+        "samples_per_s": batch_size / step["median"],
+        "peak_rss_mb": peak_rss_mb(),
+    }
+    if cuda:
+        out["cuda_max_memory_allocated_mb"] = torch.cuda.max_memory_allocated() / 2**20
+    return out

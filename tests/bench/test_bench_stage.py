@@ -1,0 +1,178 @@
+"""pact.bench: the smoke bench runs and writes every field; the pieces compute what they say.
+
+No test here checks a timing against a threshold: the figures depend on the machine and its load.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from pact.benchmarks.runner import BenchSettings
+from pact.benchmarks.table import goals
+from pact.benchmarks.timing import summarise, time_calls
+from pact.cli import PactError
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def compose(*overrides: str):
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    import pact.config  # noqa: F401  registers the schema
+
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        return hydra_compose(config_name="config", overrides=list(overrides))
+
+
+def _positive(value) -> bool:
+    return isinstance(value, (int, float)) and math.isfinite(value) and value > 0
+
+
+def _check_summary(summary: dict, where: str) -> None:
+    for key in ("median", "p90", "mean", "min", "max"):
+        assert _positive(summary[key]), f"{where}.{key} = {summary.get(key)!r}"
+    assert summary["p90"] >= summary["median"] >= summary["min"], where
+    assert summary["n"] >= 1 and summary["unit"], where
+
+
+def test_smoke_bench_writes_every_field(tmp_path: Path) -> None:
+    """The whole bench at the smoke preset (smoke and small sizes, few repeats)."""
+    env = {**os.environ, "WANDB_MODE": "offline", "HYDRA_FULL_ERROR": "1"}
+    overrides = [
+        "preset=smoke", f"paths.output_dir={tmp_path}", "bench.repeats=2", "bench.warmup=1",
+        "bench.sizes=[smoke,small]", "++bench.train_steps=2", "++bench.thread_sweep=[1]",
+        "++bench.control_ticks=200", "sim.camera.renderer=tiny",
+    ]
+    out = subprocess.run([sys.executable, "-m", "pact.bench", *overrides], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    path = tmp_path / "bench" / "bench.json"
+    assert str(path) in out.stdout
+    assert "goals" in out.stdout  # the printed table
+    report = json.loads(path.read_text())
+
+    assert report["preset"] == "smoke"
+    machine = report["machine"]
+    for key in ("cpu_model", "torch_threads", "torch_version", "device"):
+        assert machine[key], key
+    assert set(report["sizes"]) == {"smoke", "small"}
+    assert report["sizes"]["small"]["d_model"] == int(compose("preset=small").model.d_model)
+
+    sections = report["sections"]
+    assert set(sections) == {"inference", "control", "simulation", "training", "collection"}
+    for size in ("smoke", "small"):
+        cpu = sections["inference"][size]["devices"]["cpu"]
+        for key in ("batched", "sequential", "deterministic", "encode", "decode_m"):
+            _check_summary(cpu[key], f"inference.{size}.{key}")
+        assert 0 < cpu["batched_over_sequential"] < 10
+        training = sections["training"][size]
+        _check_summary(training["seconds_per_step"], f"training.{size}")
+        assert _positive(training["samples_per_s"]) and _positive(training["peak_rss_mb"])
+        assert training["batch_size"] >= 1
+    assert "1" in sections["inference"]["smoke"]["thread_sweep_batched"]  # the run's own size
+
+    control = sections["control"]
+    assert set(control["cases"]) == {"slewing_plain", "slewing_preallocated", "settled_plain",
+                                     "settled_preallocated"}
+    for name, summary in control["cases"].items():
+        _check_summary(summary, f"control.{name}")
+    simulation = sections["simulation"]
+    assert _positive(simulation["contact"]["ticks_per_s"])
+    assert simulation["contact"]["carry_ticks"] > 0
+    for key in ("scripted_trial", "policy_trial"):
+        assert _positive(simulation[key]["realtime_factor"]), key
+        assert simulation[key]["steps"] > 0
+    scripted = simulation["scripted_trial"]
+    assert scripted["frames"] == scripted["steps"]  # one rendered frame a step
+    assert simulation["policy_trial"]["inference_events"] > 0
+    collection = sections["collection"]
+    assert _positive(collection["episodes_per_minute"])
+    assert collection["bytes_per_episode"]["median"] > 1000
+
+    expected_jobs = {"inference/smoke", "inference/small", "control", "simulation",
+                     "training/smoke", "training/small", "collection", "bench process"}
+    assert set(report["memory_peak_rss_mb"]) == expected_jobs
+    assert all(_positive(v) for v in report["memory_peak_rss_mb"].values())
+    names = {g["name"]: g for g in report["goals"]}
+    assert set(names) == {"batched_over_sequential/smoke", "batched_over_sequential/small",
+                          "m10_median_ms/small", "control_tick_us"}
+    assert all(isinstance(g["met"], bool) for g in names.values())
+    small = sections["inference"]["small"]["devices"]["cpu"]
+    assert names["m10_median_ms/small"]["value"] == small["batched"]["median"]
+
+
+def test_sections_subset_runs_only_those(tmp_path: Path) -> None:
+    from pact.bench import run
+
+    cfg = compose("preset=smoke", f"paths.output_dir={tmp_path}", "++bench.sections=[control]",
+                  "bench.repeats=2", "bench.warmup=0", "++bench.isolate=false",
+                  "++bench.control_ticks=100")
+    path = run(cfg)
+    report = json.loads(path.read_text())
+    assert set(report["sections"]) == {"control"}
+    assert report["sizes"] == {}
+    met = {g["name"]: g["met"] for g in report["goals"]}
+    assert isinstance(met["control_tick_us"], bool)
+    assert met["m10_median_ms/small"] is None  # not measured, and said so
+    assert report["settings"]["isolate"] is False
+
+
+def test_unknown_section_is_named() -> None:
+    cfg = compose("preset=smoke", "++bench.sections=[control,gpu_magic]")
+    with pytest.raises(PactError, match="gpu_magic"):
+        BenchSettings.from_config(cfg)
+
+
+def test_paper_size_gets_fewer_repeats() -> None:
+    settings = BenchSettings.from_config(compose("bench.repeats=20", "++bench.paper_repeats=3"))
+    assert settings.repeats_for("paper") == (3, 1)
+    assert settings.repeats_for("small") == (20, settings.warmup)
+
+
+def test_run_overrides_apply_to_its_own_size_only() -> None:
+    from pact.benchmarks.sizes import size_specs
+
+    cfg = compose("preset=small", "model.d_model=64")
+    specs = size_specs(cfg, ["small", "smoke"])
+    assert specs["small"]["model"]["d_model"] == 64
+    assert specs["smoke"]["model"]["d_model"] == int(compose("preset=smoke").model.d_model)
+    assert specs["smoke"]["camera"] == (int(compose("preset=smoke").sim.camera.height),
+                                        int(compose("preset=smoke").sim.camera.width))
+
+
+def test_summarise_median_and_p90() -> None:
+    summary = summarise([0.001 * i for i in range(1, 11)])  # 1..10 ms
+    assert summary["median"] == pytest.approx(5.5)
+    assert summary["p90"] == pytest.approx(9.1)
+    assert (summary["min"], summary["max"], summary["n"], summary["unit"]) == (1.0, 10.0, 10, "ms")
+    with pytest.raises(ValueError):
+        summarise([])
+
+
+def test_time_calls_runs_warmup_then_repeats() -> None:
+    calls = []
+    durations = time_calls(lambda: calls.append(1), repeats=4, warmup=2)
+    assert len(calls) == 6 and len(durations) == 4
+    assert all(d >= 0 for d in durations)
+
+
+def test_goals_met_and_missed() -> None:
+    def inference(batched: float, sequential: float) -> dict:
+        return {"devices": {"cpu": {"batched": {"median": batched},
+                                    "batched_over_sequential": batched / sequential}}}
+
+    sections = {"inference": {"small": inference(40.0, 100.0), "smoke": inference(2.0, 10.0)},
+                "control": {"worst_median_us": 4.0}}
+    met = {g["name"]: g["met"] for g in goals(sections)}
+    assert met == {"batched_over_sequential/small": False, "batched_over_sequential/smoke": True,
+                   "m10_median_ms/small": False, "control_tick_us": True}
+    assert {g["name"]: g["met"] for g in goals({})} == {"m10_median_ms/small": None,
+                                                        "control_tick_us": None}
