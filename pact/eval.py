@@ -231,6 +231,14 @@ def _settings(cfg: DictConfig) -> dict[str, Any]:
     if not (policy_path / "config.json").is_file():
         raise PactError(f"policy {policy_path}: no exported policy there (config.json missing); "
                         "train one with python -m pact.train or pass policy=<dir>")
+    from pact.model import load_policy
+
+    try:
+        # Load once here: a bad file is one clear error, not an exception in every worker's
+        # initializer (a Pool re-spawns a worker whose initializer fails, for ever).
+        load_policy(policy_path)
+    except (OSError, ValueError) as err:
+        raise PactError(str(err)) from None
     settings["policy_path"] = str(policy_path)
     from pact.calibrate import CALIBRATION_NAME, load_calibration
 

@@ -13,7 +13,8 @@ Keys of ``eval.faults`` (probabilities per 30 Hz step unless said otherwise):
     dropped_frame     no frame at all (None)
     inference_error   the policy raises
     inference_nan     the policy returns NaN chunks
-    inference_late    the result arrives ``late_steps`` observation steps late
+    inference_late    the result arrives ``late_steps`` observation steps late (drawn every
+                      step, counted only for steps whose inference produced a result)
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ class FaultInjector:
         self._frozen_left = 0
         self._last_frame: np.ndarray | None = None
         self._frozen_frame: np.ndarray | None = None
+        self._late_drawn = False
 
     def _hit(self, key: str) -> bool:
         if self.p[key] > 0 and self.rng.random() < self.p[key]:
@@ -105,4 +107,16 @@ class FaultInjector:
         return faulty
 
     def extra_delay_steps(self) -> int:
-        return int(self.settings["late_steps"]) if self._hit("inference_late") else 0
+        """Extra delay (observation steps) for an inference at this step.
+
+        Drawn at every step, so the fault stream does not depend on the inference schedule, but
+        counted as injected only by :meth:`count_late`, once a usable result is actually late.
+        """
+        p = self.p["inference_late"]
+        self._late_drawn = p > 0 and self.rng.random() < p
+        return int(self.settings["late_steps"]) if self._late_drawn else 0
+
+    def count_late(self, result_produced: bool) -> None:
+        """Count this step's drawn delay if the step's inference produced a (now late) result."""
+        if self._late_drawn and result_produced:
+            self.injected["inference_late"] += 1

@@ -110,21 +110,48 @@ def run(cfg: DictConfig) -> Path:
     return policy_path
 
 
+def _readable_checkpoint(path: Path) -> str | None:
+    """Why ``path`` cannot be resumed from (None if it can): weights-only load, no pickle code."""
+    import torch
+
+    try:
+        torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # truncated zip, tampered pickle, anything torch refuses
+        return f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}"
+    return None
+
+
 def _resume_checkpoint(cfg: DictConfig, run_dir: Path, digest: str) -> str | None:
+    """``ckpt_path=`` (must be readable), else this run's newest readable checkpoint, else None.
+
+    Every checkpoint is opened with ``weights_only=True`` first, so a file carrying pickled code
+    is refused before Lightning touches it; a checkpoint a kill left half-written is skipped.
+    """
     explicit = cfg.get("ckpt_path")
     if explicit:
         path = Path(str(explicit)).expanduser().resolve()
         if not path.is_file():
             raise PactError(f"ckpt_path={explicit}: no such checkpoint file")
+        problem = _readable_checkpoint(path)
+        if problem:
+            raise PactError(f"checkpoint {path} cannot be loaded (weights only): {problem}")
         return str(path)
-    last = run_dir / "checkpoints" / "last.ckpt"
     record = run_dir / "run.json"
-    if last.is_file() and record.is_file():
-        if read_json(record, "training run record").get("config_hash") == digest:
-            log.info("resuming from %s", last)
-            return str(last)
-        log.warning("%s was trained under another config; starting afresh", last)
-        last.unlink()
+    checkpoints = run_dir / "checkpoints"
+    if not (record.is_file() and checkpoints.is_dir()):
+        return None
+    if read_json(record, "training run record").get("config_hash") != digest:
+        log.warning("%s holds checkpoints of another config; starting afresh", checkpoints)
+        for old in checkpoints.glob("*.ckpt"):
+            old.unlink()
+        return None
+    candidates = sorted(checkpoints.glob("*.ckpt"), key=lambda p: p.stat().st_mtime, reverse=True)
+    for path in candidates:
+        problem = _readable_checkpoint(path)
+        if problem is None:
+            log.info("resuming from %s", path)
+            return str(path)
+        log.warning("skipping unreadable checkpoint %s (%s)", path, problem)
     return None
 
 
