@@ -88,7 +88,8 @@ def run(cfg: DictConfig) -> Path:
         raise PactError(str(err)) from None
 
     ckpt_path = _resume_checkpoint(cfg, run_dir, digest)
-    atomic_write_json(run_dir / "run.json", {"config_hash": digest, "commit": git_commit(),
+    commit = git_commit()  # the code that trains, read before the long fit
+    atomic_write_json(run_dir / "run.json", {"config_hash": digest, "commit": commit,
                                              "config": to_container(cfg)})
     start = time.perf_counter()
     trainer.fit(module, datamodule=datamodule, ckpt_path=ckpt_path)
@@ -100,7 +101,7 @@ def run(cfg: DictConfig) -> Path:
     steps = int(trainer.global_step)
     batch = int(cfg.trainer.batch_size)
     atomic_write_json(info_path, {
-        "config_hash": digest, "commit": git_commit(), "exp_name": cfg.exp_name,
+        "config_hash": digest, "commit": commit, "exp_name": cfg.exp_name,
         "model_kind": cfg.model.kind, "steps": steps, "wall_s": wall,
         "seconds_per_step": wall / max(steps, 1), "samples_per_s": steps * batch / max(wall, 1e-9),
         "resumed_from": ckpt_path,
