@@ -92,13 +92,11 @@ def run(cfg: DictConfig) -> Path:
     seed_everything(int(cfg.seed))
     policy_path = resolve_policy_path(cfg, "cvae")
     out_path = policy_path / CALIBRATION_NAME
+    if up_to_date(cfg):
+        log.info("calibration up to date: %s", out_path)
+        print(f"calibration: {out_path}")
+        return out_path
     digest = calibration_hash(cfg, policy_path)
-    if out_path.exists():
-        previous = read_json(out_path, "calibration")
-        if previous.get("config_hash") == digest:
-            log.info("calibration up to date: %s", out_path)
-            print(f"calibration: {out_path}")
-            return out_path
 
     policy = load_policy(policy_path)
     if not policy.is_stochastic:

@@ -69,12 +69,12 @@ def run(cfg: DictConfig) -> Path:
 
     run_dir = run_dir_of(cfg)
     policy_path = run_dir / "policy"
-    digest = train_hash(cfg, _dataset_hash(cfg))
-    info_path = policy_path / TRAIN_INFO
-    if info_path.exists() and read_json(info_path, "training record").get("config_hash") == digest:
-        print(f"training up to date (config hash {digest})")
+    if up_to_date(cfg):
+        print("training up to date")
         print(f"policy: {policy_path}")
         return policy_path
+    digest = train_hash(cfg, _dataset_hash(cfg))
+    info_path = policy_path / TRAIN_INFO
 
     pl.seed_everything(int(cfg.seed), workers=True, verbose=False)
     datamodule = EpisodeDataModule(cfg)
