@@ -2,8 +2,10 @@
 
 It acts on the (S, S, 3) uint8 image already resized to the model's input size and returns the
 same size, so the validation split and inference see exactly ``resize_image`` of the frame.
-Random numbers come from torch's generator, which DataLoader seeds per worker (NumPy's global
-generator would repeat the same crops in every worker).
+Random numbers come from the torch generator passed in: training seeds one per stream draw
+(pact.data.sampler), so a resumed run replays the uninterrupted run's crops; without one, torch's
+global generator, which DataLoader seeds per worker (NumPy's global generator would repeat the
+same crops in every worker).
 """
 
 from __future__ import annotations
@@ -60,30 +62,32 @@ class AugmentConfig:
             raise ValueError(f"data.augment.blur_prob={self.blur_prob}: must lie in [0, 1]")
 
 
-def _uniform(low: float, high: float) -> float:
-    return low + (high - low) * float(torch.rand(()))
+def _uniform(low: float, high: float, generator: torch.Generator | None) -> float:
+    return low + (high - low) * float(torch.rand((), generator=generator))
 
 
 def random_resized_crop(image: np.ndarray, scale: tuple[float, float],
-                        ratio: tuple[float, float]) -> np.ndarray:
+                        ratio: tuple[float, float],
+                        generator: torch.Generator | None = None) -> np.ndarray:
     """(S, S, 3) uint8 -> (S, S, 3) uint8: a random crop of the given area and aspect, resized."""
     height, width = image.shape[:2]
-    area = height * width * _uniform(*scale)
-    aspect = math.exp(_uniform(math.log(ratio[0]), math.log(ratio[1])))
+    area = height * width * _uniform(*scale, generator)
+    aspect = math.exp(_uniform(math.log(ratio[0]), math.log(ratio[1]), generator))
     crop_w = min(width, max(1, round(math.sqrt(area * aspect))))
     crop_h = min(height, max(1, round(math.sqrt(area / aspect))))
-    top = int(torch.randint(0, height - crop_h + 1, ()))
-    left = int(torch.randint(0, width - crop_w + 1, ()))
+    top = int(torch.randint(0, height - crop_h + 1, (), generator=generator))
+    left = int(torch.randint(0, width - crop_w + 1, (), generator=generator))
     crop = image[top : top + crop_h, left : left + crop_w]
     return cv2.resize(crop, (width, height), interpolation=cv2.INTER_LINEAR)
 
 
-def augment_image(image: np.ndarray, cfg: AugmentConfig) -> np.ndarray:
+def augment_image(image: np.ndarray, cfg: AugmentConfig,
+                  generator: torch.Generator | None = None) -> np.ndarray:
     """(S, S, 3) uint8 -> (S, S, 3) uint8; identity when augmentation is disabled."""
     if not cfg.enabled:
         return image
-    image = random_resized_crop(image, cfg.crop_scale, cfg.crop_ratio)
-    if float(torch.rand(())) < cfg.blur_prob:
-        sigma = _uniform(*cfg.blur_sigma)
+    image = random_resized_crop(image, cfg.crop_scale, cfg.crop_ratio, generator)
+    if float(torch.rand((), generator=generator)) < cfg.blur_prob:
+        sigma = _uniform(*cfg.blur_sigma, generator)
         image = cv2.GaussianBlur(image, (0, 0), sigmaX=sigma, sigmaY=sigma)
     return image

@@ -37,6 +37,7 @@ from pact.data.manifest import (
     read_manifest,
     store_dir_of,
 )
+from pact.data.sampler import ShuffledStreamSampler, mixed_seed
 from pact.data.stats import NormStats
 from pact.data.transforms import image_to_chw_float, resize_image
 
@@ -68,6 +69,7 @@ class EpisodeDataset(Dataset):
     chunk_size: k + 1 action steps per sample. image_size: the model's square input size S.
     augment: training augmentation (None or disabled for val). stats: z-score statistics
     (default: the store's stats.json; pass a checkpoint's to evaluate with its statistics).
+    augment_seed: with ``(index, draw)`` keys, the crop of a draw is a function of (seed, draw).
     """
 
     def __init__(
@@ -80,6 +82,7 @@ class EpisodeDataset(Dataset):
         stats: NormStats | None = None,
         cache_in_ram: bool = False,
         verify_checksums: bool = True,
+        augment_seed: int = 0,
     ):
         if split not in SPLITS:
             raise ValueError(f"split must be one of {list(SPLITS)}, got {split!r}")
@@ -92,6 +95,7 @@ class EpisodeDataset(Dataset):
         self.chunk_size = int(chunk_size)
         self.image_size = int(image_size)
         self.augment = augment or AugmentConfig(enabled=False)
+        self.augment_seed = int(augment_seed)
         manifest = read_complete_manifest(self.store_dir)
         self.entries = [e for e in manifest["episodes"] if e["split"] == split]
         if not self.entries:
@@ -167,9 +171,15 @@ class EpisodeDataset(Dataset):
             return self.frames[episode][t]
         return resize_image(self._reader(episode).frame(t), self.image_size)
 
-    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
-        episode, t = self.locate(index)
-        image = augment_image(self.image(episode, t), self.augment)
+    def __getitem__(self, key: int | tuple[int, int]) -> dict[str, torch.Tensor]:
+        """``key``: a sample index, or ``(index, draw)`` from :class:`ShuffledStreamSampler`,
+        whose draw number seeds this sample's augmentation (a resumed run replays it)."""
+        index, draw = (key, None) if isinstance(key, int | np.integer) else key
+        episode, t = self.locate(int(index))
+        generator = None
+        if draw is not None and self.augment.enabled:
+            generator = torch.Generator().manual_seed(mixed_seed(self.augment_seed, draw))
+        image = augment_image(self.image(episode, t), self.augment, generator)
         actions = self.actions[episode]
         steps = np.arange(t, t + self.chunk_size)
         is_pad = steps >= len(actions)
@@ -204,8 +214,14 @@ class EpisodeDataModule(pl.LightningDataModule):
 
     Reads cfg.data (name, augment, cache_in_ram, verify_checksums), cfg.model.image_size,
     cfg.model.chunk_size (k + 1), cfg.trainer.batch_size and cfg.trainer.num_workers (default 0),
-    cfg.paths. ``.stats`` (the training split's NormStats) is available right after construction,
-    so a model can be built with it before ``setup``.
+    cfg.seed, cfg.paths. ``.stats`` (the training split's NormStats) is available right after
+    construction, so a model can be built with it before ``setup``.
+
+    The training loader is an endless :class:`ShuffledStreamSampler` stream: it has no epochs
+    (training counts optimiser steps) and, when Lightning resumes a checkpoint, it starts at the
+    draw the checkpointed step had reached, so a resumed run reads the same batches and crops as
+    an uninterrupted one. Under DDP each process reads its own block of every global batch; the
+    Trainer must not swap in a DistributedSampler (``use_distributed_sampler=False``).
     """
 
     def __init__(self, cfg: DictConfig):
@@ -228,6 +244,7 @@ class EpisodeDataModule(pl.LightningDataModule):
         )
         read_complete_manifest(self.store_dir)  # fail early, naming the file, if unusable
         self.stats = load_store_stats(self.store_dir)
+        self.seed = int(_select(cfg, "seed", default=0, required=False))
         self.train_set: EpisodeDataset | None = None
         self.val_set: EpisodeDataset | None = None
 
@@ -241,6 +258,7 @@ class EpisodeDataModule(pl.LightningDataModule):
             stats=self.stats,
             cache_in_ram=self.cache_in_ram,
             verify_checksums=self.verify_checksums,
+            augment_seed=self.seed,
         )
 
     def setup(self, stage: str | None = None) -> None:
@@ -249,19 +267,33 @@ class EpisodeDataModule(pl.LightningDataModule):
         if self.val_set is None and stage in (None, "fit", "validate"):
             self.val_set = self._dataset("val")
 
-    def _loader(self, dataset: EpisodeDataset, shuffle: bool) -> DataLoader:
+    def _loader(self, dataset: EpisodeDataset, sampler: ShuffledStreamSampler | None = None
+                ) -> DataLoader:
         return DataLoader(
             dataset,
             batch_size=self.batch_size,
-            shuffle=shuffle,
+            sampler=sampler,
+            shuffle=False,
             num_workers=self.num_workers,
             persistent_workers=self.num_workers > 0,
         )
 
-    def train_dataloader(self) -> DataLoader:
+    def train_sampler(self) -> ShuffledStreamSampler:
+        """The stream, started where the attached trainer's (possibly restored) step is."""
         self.setup("fit")
-        return self._loader(self.train_set, shuffle=True)
+        trainer = self.trainer
+        return ShuffledStreamSampler(
+            len(self.train_set), self.seed, self.batch_size,
+            start_step=trainer.global_step if trainer is not None else 0,
+            rank=trainer.global_rank if trainer is not None else 0,
+            world_size=trainer.world_size if trainer is not None else 1,
+        )
+
+    def train_dataloader(self) -> DataLoader:
+        # Lightning calls this after restoring a checkpoint's loop state, so global_step is the
+        # resumed step here.
+        return self._loader(self.train_set, self.train_sampler())
 
     def val_dataloader(self) -> DataLoader:
         self.setup("validate")
-        return self._loader(self.val_set, shuffle=False)
+        return self._loader(self.val_set)

@@ -15,6 +15,7 @@ from typing import Any
 import lightning.pytorch as pl
 import torch
 
+from pact.data.sampler import mixed_seed
 from pact.data.stats import NormStats
 from pact.model.config import ModelConfig
 from pact.model.losses import masked_l1
@@ -23,8 +24,6 @@ from pact.model.policy_net import PolicyNet
 from pact.model.vit import load_pretrained
 
 SCHEDULERS = ("cosine", "constant")
-# A 64-bit odd multiplier spreads (seed, step) pairs over the generator's seed space.
-_SEED_MIX = 0x9E3779B97F4A7C15
 
 
 def warmup_cosine_factor(step: int, warmup_steps: int, max_steps: int) -> float:
@@ -68,15 +67,21 @@ class PolicyModule(pl.LightningModule):
         """eps of the reparameterisation, a function of (seed, step): resuming replays it."""
         if not self.net.is_cvae:
             return None
-        generator = torch.Generator().manual_seed(
-            (self.hparams.seed * _SEED_MIX + self.global_step) % 2**63)
+        generator = torch.Generator().manual_seed(mixed_seed(self.hparams.seed, self.global_step))
         noise = torch.randn(batch_size, self.model_config.latent_dim, generator=generator)
         return noise.to(self.device)
 
     def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
-        out = self.net.compute_loss(batch, curriculum_scale=self.curriculum_scale,
-                                    noise=self._noise(batch["action"].shape[0]),
-                                    kl_weight=self.kl_weight(self.global_step))
+        # Dropout draws from the global generator, whose state a checkpoint does not hold: a
+        # generator forked and seeded from (seed, step) makes the masks replay on resume. The
+        # masks are stored for backward, so only the forward pass needs the fork.
+        devices = [self.device.index or 0] if self.device.type == "cuda" else []
+        with torch.random.fork_rng(devices=devices):
+            # Negative counters: never the eps generator's seed (counter = step >= 0).
+            torch.manual_seed(mixed_seed(self.hparams.seed, -1 - self.global_step))
+            out = self.net.compute_loss(batch, curriculum_scale=self.curriculum_scale,
+                                        noise=self._noise(batch["action"].shape[0]),
+                                        kl_weight=self.kl_weight(self.global_step))
         batch_size = batch["action"].shape[0]
         metrics = {"train/loss": out["loss"], "train/rec": out["rec"], "train/kl": out["kl"],
                    "train/curriculum_scale": float(self.curriculum_scale),

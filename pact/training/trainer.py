@@ -77,9 +77,12 @@ def build_trainer(trainer_cfg: dict[str, Any], run_dir: str | Path, logger: Any 
         strategy=trainer_cfg.get("strategy", "auto"),
         num_nodes=int(trainer_cfg.get("num_nodes", 1)),
         precision=trainer_cfg.get("precision", "32-true"),
-        # Validation every N optimiser steps whatever the epoch length (epochs are arbitrary).
-        val_check_interval=min(int(val_every), max_steps) if val_every else None,
-        check_val_every_n_epoch=None if val_every else 1,
+        # The training stream has no epochs (pact.data.sampler): validation every N optimiser
+        # steps, and at the end when no interval is set.
+        val_check_interval=min(int(val_every or max_steps), max_steps),
+        check_val_every_n_epoch=None,
+        # Each process reads its own block of the stream; a DistributedSampler would need a length.
+        use_distributed_sampler=False,
         # Validation batches per check (null: all); CPU presets look at a few.
         limit_val_batches=trainer_cfg.get("limit_val_batches") or 1.0,
         log_every_n_steps=int(trainer_cfg.get("log_every_n_steps", 10)),

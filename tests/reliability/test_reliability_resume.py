@@ -100,7 +100,9 @@ def test_killed_eval_resumes_to_the_uninterrupted_results(tiny_policy_dir: Path,
 
 TRAIN = ["preset=smoke", "+exp=proposed", "data.directions=[right]", "logger=none",
          "trainer.max_steps=30", "trainer.checkpoint_every_n_steps=10",
-         "trainer.val_check_interval=30", "trainer.plot_samples=false"]
+         "trainer.val_check_interval=30", "trainer.plot_samples=false",
+         # Dropout on (smoke turns it off) so that its masks must replay too; crops are on.
+         "model.dropout=0.1", "data.augment.enabled=true"]
 
 
 @pytest.fixture(scope="module")
@@ -130,12 +132,8 @@ def test_killed_train_resumes_from_its_last_checkpoint(train_runs):
     assert info["config_hash"] == reference["config_hash"] and reference["resumed_from"] is None
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "mid-epoch resume is not bit-exact: the shuffled DataLoader is not resumable (Lightning "
-    "restarts the epoch's batch order from the re-seeded global RNG) and the augmentation draws "
-    "from the global torch RNG, which the checkpoint does not hold; measured also with "
-    "data.augment.enabled=false and dropout 0 (see the reliability report)"))
 def test_resumed_training_ends_on_the_uninterrupted_weights(train_runs):
+    """Bit-exact: the stream sampler, per-draw crops and per-step dropout/eps all replay."""
     from safetensors.torch import load_file
 
     reference = load_file(str(train_runs["whole"] / "policy" / "model.safetensors"))
