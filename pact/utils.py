@@ -63,17 +63,25 @@ def _json_default(obj: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
-def read_json(path: Path, what: str = "file") -> Any:
-    """Load JSON with an error that names the file and the fault."""
-    from pact.cli import PactError
-
+def load_json(path: Path, what: str, invalid: type[Exception] = ValueError,
+              missing: type[Exception] = FileNotFoundError) -> Any:
+    """The JSON in ``path``. A missing file raises ``missing`` ("<path>: <what> not found", what
+    being "policy config", "manifest", ...), unreadable JSON ``invalid`` ("<path>: not valid
+    JSON (...)")."""
     path = Path(path)
     try:
         return json.loads(path.read_text())
     except FileNotFoundError:
-        raise PactError(f"{what} not found: {path}") from None
+        raise missing(f"{path}: {what} not found") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise PactError(f"{what} {path} is not valid JSON: {err}") from None
+        raise invalid(f"{path}: not valid JSON ({err})") from None
+
+
+def read_json(path: Path, what: str = "file") -> Any:
+    """:func:`load_json` for the stages: both faults are a PactError (one line, exit 1)."""
+    from pact.cli import PactError
+
+    return load_json(path, what, invalid=PactError, missing=PactError)
 
 
 def git_commit() -> str:

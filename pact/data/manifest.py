@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from pact.data.episode_file import DatasetError, atomic_write_bytes
+from pact.utils import load_json
 
 MANIFEST_NAME = "manifest.json"
 STATS_NAME = "stats.json"
@@ -179,8 +180,5 @@ def read_manifest(store_dir: Path) -> dict[str, Any]:
         raise DatasetError(
             f"{path}: manifest not found; collect the dataset first (python -m pact.collect)"
         )
-    try:
-        manifest = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise DatasetError(f"{path}: not valid JSON ({err})") from None
+    manifest = load_json(path, "manifest", invalid=DatasetError)
     return validate_manifest(manifest, path)

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pact.utils import load_json
+
 # A joint that never moved in the training split would divide by zero; its std is floored.
 MIN_STD = 1e-3
 
@@ -71,13 +73,7 @@ class NormStats:
 
     @classmethod
     def load(cls, path: Path) -> NormStats:
-        path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except FileNotFoundError:
-            raise FileNotFoundError(f"{path}: normalisation stats file not found") from None
-        except json.JSONDecodeError as err:
-            raise ValueError(f"{path}: not valid JSON ({err})") from None
+        data = load_json(path, "normalisation stats file")
         return cls.from_dict(data, source=str(path))
 
     @property

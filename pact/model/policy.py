@@ -24,6 +24,7 @@ from pact.data.stats import NormStats
 from pact.data.transforms import image_to_chw_float, resize_image
 from pact.model.config import ModelConfig
 from pact.model.policy_net import PolicyNet
+from pact.utils import load_json
 
 FORMAT_VERSION = 1
 WEIGHTS_FILE = "model.safetensors"
@@ -78,12 +79,7 @@ def load_policy(path: str | Path, device: str | torch.device = "cpu") -> Policy:
     if not path.is_dir():
         raise FileNotFoundError(f"{path}: exported policy directory not found")
     config_path = path / CONFIG_FILE
-    try:
-        raw = json.loads(config_path.read_text())
-    except FileNotFoundError:
-        raise FileNotFoundError(f"{config_path}: policy config not found") from None
-    except json.JSONDecodeError as err:
-        raise ValueError(f"{config_path}: not valid JSON ({err})") from None
+    raw = load_json(config_path, "policy config")
     valid = isinstance(raw, dict) and "model" in raw
     if not valid or raw.get("format_version") != FORMAT_VERSION:
         raise ValueError(f"{config_path}: expected format_version {FORMAT_VERSION} and a 'model' "
