@@ -7,6 +7,7 @@ their artefacts is also the determinism check (same seed -> same dataset bytes, 
 from __future__ import annotations
 
 import json
+import shutil
 import signal
 import subprocess
 import time
@@ -120,7 +121,8 @@ def train_runs(smoke_store: Path, tmp_path_factory) -> dict[str, Path]:
     assert not (run_dir / "policy").exists()
     resumed = run_pact("train", *TRAIN, data, f"paths.output_dir={killed}")
     assert resumed.returncode == 0, resumed.stderr[-3000:]
-    return {"whole": whole / "runs" / "smoke" / "train_proposed", "killed": run_dir}
+    return {"whole": whole / "runs" / "smoke" / "train_proposed", "killed": run_dir,
+            "data": data}
 
 
 def test_killed_train_resumes_from_its_last_checkpoint(train_runs):
@@ -141,3 +143,32 @@ def test_resumed_training_ends_on_the_uninterrupted_weights(train_runs):
     assert reference.keys() == resumed.keys()
     differing = [k for k in reference if not (reference[k] == resumed[k]).all()]
     assert not differing, f"resumed weights differ from the uninterrupted run's in {differing}"
+
+
+def test_a_checkpoint_half_written_by_a_kill_is_passed_over(train_runs, tmp_path: Path):
+    """Killed while writing: the newest checkpoints are truncated; resume from an older one."""
+    from safetensors.torch import load_file
+
+    killed_root = train_runs["killed"].parents[2]
+    root = tmp_path / "out"
+    shutil.copytree(killed_root, root)
+    run_dir = root / "runs" / "smoke" / "train_proposed"
+    shutil.rmtree(run_dir / "policy")
+    checkpoints = run_dir / "checkpoints"
+    steps = sorted(checkpoints.glob("step*.ckpt"))
+    assert [p.name for p in steps] == ["step0000010.ckpt", "step0000020.ckpt", "step0000030.ckpt"]
+    for damaged in (checkpoints / "last.ckpt", steps[-1]):
+        damaged.write_bytes(damaged.read_bytes()[: damaged.stat().st_size // 3])
+    # The damaged files are now the newest; the readable one written last is step 20.
+    time.sleep(0.01)
+    for damaged in (checkpoints / "last.ckpt", steps[-1]):
+        damaged.touch()
+
+    result = run_pact("train", *TRAIN, train_runs["data"], f"paths.output_dir={root}")
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "skipping unreadable checkpoint" in result.stdout + result.stderr
+    info = json.loads((run_dir / "policy" / "train.json").read_text())
+    assert info["resumed_from"] == str(steps[1]) and info["steps"] == 30
+    reference = load_file(str(train_runs["whole"] / "policy" / "model.safetensors"))
+    resumed = load_file(str(run_dir / "policy" / "model.safetensors"))
+    assert all((reference[k] == resumed[k]).all() for k in reference)
