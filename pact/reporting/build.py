@@ -20,6 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from pact import layout
 from pact.cli import PactError
+from pact.data.episode_file import sha256_file
 from pact.reporting import analysis, figures, tables
 from pact.reporting.inputs import (
     CONDITION_LABELS,
@@ -300,9 +301,12 @@ def _provenance(cfg: DictConfig, runs: dict[str, EvalRun], have_manifest: bool
         found = read_provenance(path)
         shown = _under_output_dir(cfg, path)
         if found is None:
-            rows.append([stage, shown, "missing", "missing"])
+            rows.append([stage, shown, "missing", "missing", "missing"])
         else:
-            rows.append([stage, shown, found["config_hash"], found["commit"]])
+            # The content digest, not only the config hash: an eval extended by more trials
+            # keeps its config hash (trials are cached per seed) but changes the table.
+            rows.append([stage, shown, found["config_hash"], found["commit"],
+                         sha256_file(path)[:16]])
     return rows
 
 
@@ -315,8 +319,10 @@ def _under_output_dir(cfg: DictConfig, path: Path) -> str:
 
 
 def report_hash(cfg: DictConfig, provenance: list[list[str]]) -> str:
-    """This stage's config hash: its own options plus the hashes of every input it read."""
-    return config_hash(cfg.get("report"), str(cfg.preset_name), [row[2] for row in provenance])
+    """This stage's config hash: its own options plus the config hash and content digest of
+    every input it read."""
+    return config_hash(cfg.get("report"), str(cfg.preset_name),
+                       [(row[2], row[4]) for row in provenance])
 
 
 # -------------------------------------------------------------------------------- markdown
@@ -362,7 +368,7 @@ def _render_markdown(cfg: DictConfig, state: ReportState, runs: dict[str, EvalRu
     out += _figures_section(state)
     out += _seeds_section(cfg, runs, manifest)
     out += ["## Provenance", "",
-            render_table(["Stage", "Output", "config_hash", "commit"], provenance), "",
+            render_table(["Stage", "Output", "config_hash", "commit", "sha256"], provenance), "",
             f"This report: config_hash `{report_hash(cfg, provenance)}`, commit "
             f"`{git_commit()}`.", ""]
     return "\n".join(out)
@@ -512,8 +518,8 @@ def _summary_json(cfg: DictConfig, state: ReportState,
         "missing": state.missing,
         "figures": {k: state.rel(p) for k, p in state.figures.items()},
         "videos": {k: state.rel(p) for k, p in state.videos.items()},
-        "inputs": [{"stage": r[0], "path": r[1], "config_hash": r[2], "commit": r[3]}
-                   for r in provenance],
+        "inputs": [{"stage": r[0], "path": r[1], "config_hash": r[2], "commit": r[3],
+                    "sha256": r[4]} for r in provenance],
         "config_hash": report_hash(cfg, provenance),
         "commit": git_commit(),
         "report_config": to_container(cfg.get("report")),

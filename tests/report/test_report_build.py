@@ -220,6 +220,23 @@ def test_missing_inputs_are_listed_not_fatal(tmp_path, fake_inputs):
     assert not (out / "videos").exists()
 
 
+def test_report_is_stale_when_an_input_changes_under_the_same_config_hash(tmp_path,
+                                                                          fake_inputs):
+    """An eval extended by more trials keeps its config hash; the report must still rebuild."""
+    from pact.report import up_to_date
+
+    path = fakes.write_eval_run(tmp_path, "proposed")
+    cfg = fakes.make_cfg(tmp_path, logger_kind="none", video=False)
+    build_report(cfg)
+    assert up_to_date(cfg)
+    results = json.loads(path.read_text())
+    results["inference_latency_ms"]["median"] += 1.0  # a re-run eval: new content, same hash
+    path.write_text(json.dumps(results))
+    assert not up_to_date(cfg)
+    build_report(cfg)
+    assert up_to_date(cfg)
+
+
 def test_no_eval_at_all_still_writes_a_report(tmp_path, fake_inputs):
     report = build_report(fakes.make_cfg(tmp_path, logger_kind="none"))
     text = report.read_text()
