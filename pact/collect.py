@@ -60,12 +60,14 @@ from pact.data.manifest import (
     TIMINGS_NAME,
     build_manifest,
     describe_entry,
+    merge_commits,
     read_manifest,
     store_dir_of,
     write_manifest,
 )
 from pact.data.split import split_of_trial, stratified_split
 from pact.data.stats import NormStats
+from pact.utils import git_commit
 
 log = logging.getLogger("pact.collect")
 
@@ -578,13 +580,18 @@ def collect(cfg: DictConfig) -> Path:
         # interrupt keeps the checksum the re-collection must reproduce.
         listed = {e["file"]: e for e in manifest["episodes"]} if manifest else {}
 
+        pending = [p for p in plans if p.file not in done]
+        # The manifest names the code of every run that recorded some of its episodes.
+        recorded = manifest.get("commit") if manifest else None
+        commit = merge_commits(recorded, git_commit()) if pending else (recorded or "not recorded")
+
         def save_manifest() -> None:
             entries = [
                 done.get(p.file, listed.get(p.file)) for p in plans
                 if p.file in done or p.file in listed
             ]
             write_manifest(store, build_manifest(
-                str(data.name), config_hash, collection_cfg, len(plans), entries
+                str(data.name), config_hash, collection_cfg, len(plans), entries, commit
             ))
 
         save_manifest()
@@ -593,7 +600,6 @@ def collect(cfg: DictConfig) -> Path:
             timings = json.loads(timings_path.read_text()) if timings_path.is_file() else {}
         except (OSError, json.JSONDecodeError):
             timings = {}  # informative only; never blocks a collection
-        pending = [p for p in plans if p.file not in done]
         jobs = [
             EpisodeJob(
                 plan=plan,

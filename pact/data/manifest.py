@@ -93,14 +93,20 @@ def build_manifest(
     collection_config: dict[str, Any],
     planned_episodes: int,
     episodes: list[dict[str, Any]],
+    commit: str = "not recorded",
 ) -> dict[str, Any]:
-    """The manifest dict; ``episodes`` in plan order (stiffness, direction, trial)."""
+    """The manifest dict; ``episodes`` in plan order (stiffness, direction, trial).
+
+    ``commit``: the code that recorded the episodes, "A, B" when runs of several commits each
+    added some (see :func:`merge_commits`).
+    """
     failures = Counter(f["reason"] for e in episodes for f in e.get("failures", []))
     return {
         "format": MANIFEST_FORMAT,
         "version": MANIFEST_VERSION,
         "name": name,
         "config_hash": config_hash,
+        "commit": commit,
         "collection_config": collection_config,
         "planned_episodes": planned_episodes,
         "complete": len(episodes) == planned_episodes,
@@ -109,6 +115,13 @@ def build_manifest(
         "failures": {"total": sum(failures.values()), "by_reason": dict(sorted(failures.items()))},
         "episodes": episodes,
     }
+
+
+def merge_commits(recorded: str | None, current: str) -> str:
+    """The manifest's commit after a run of ``current`` adds episodes to a store that said
+    ``recorded``: each commit once, in the order they first wrote."""
+    seen = [c for c in (recorded or "").split(", ") if c and c != "not recorded"]
+    return ", ".join(seen + ([current] if current not in seen else []))
 
 
 def manifest_bytes(manifest: dict[str, Any]) -> bytes:

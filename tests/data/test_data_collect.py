@@ -12,8 +12,9 @@ from data_test_utils import make_cfg, store_files
 
 from pact.collect import CollectionError, collect, plan_episodes, trial_seed
 from pact.data.episode_file import DatasetError, EpisodeReader, load_episode, sha256_file
-from pact.data.manifest import read_manifest
+from pact.data.manifest import merge_commits, read_manifest
 from pact.data.stats import NormStats
+from pact.utils import git_commit
 
 
 @pytest.fixture(scope="module")
@@ -105,6 +106,25 @@ def test_rerun_writes_nothing_and_deleted_episode_is_restored(tmp_path: Path) ->
     for p in store.iterdir():
         if p.name not in (victim.name, "timings.json"):
             assert p.stat().st_mtime_ns == before[p.name][0], f"{p.name} was rewritten"
+
+
+def test_manifest_names_the_code_of_every_run_that_recorded_episodes(tmp_path: Path) -> None:
+    cfg = make_cfg(tmp_path)
+    store = collect(cfg)
+    assert read_manifest(store)["commit"] == git_commit()
+    # A store begun by other code and finished by this one names both, oldest first.
+    manifest_path = store / "manifest.json"
+    manifest = json.loads(manifest_path.read_text())
+    manifest["commit"] = "0123abc"
+    manifest_path.write_text(json.dumps(manifest))
+    (store / "low_right_000.zip").unlink()
+    collect(cfg)
+    assert read_manifest(store)["commit"] == f"0123abc, {git_commit()}"
+
+
+def test_merge_commits() -> None:
+    assert merge_commits(None, "b") == "b" and merge_commits("not recorded", "b") == "b"
+    assert merge_commits("a", "b") == "a, b" and merge_commits("a, b", "a") == "a, b"
 
 
 def test_failed_trials_are_reseeded_and_counted(tmp_path: Path) -> None:
@@ -231,7 +251,10 @@ def test_broken_manifest_is_rebuilt_with_repair(tmp_path: Path) -> None:
         collect(cfg)
     cfg.data.repair = True
     collect(cfg)
-    assert (store / "manifest.json").read_bytes() == original
+    rebuilt = json.loads((store / "manifest.json").read_text())
+    # Rebuilt from the episode files alone, which do not say what code recorded them.
+    assert rebuilt.pop("commit") == "not recorded"
+    assert rebuilt == {k: v for k, v in json.loads(original).items() if k != "commit"}
     assert (store / "manifest.json.corrupt").read_bytes() == original[:100]
 
 
