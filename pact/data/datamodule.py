@@ -282,12 +282,10 @@ class EpisodeDataModule(pl.LightningDataModule):
         """The stream, started where the attached trainer's (possibly restored) step is."""
         self.setup("fit")
         trainer = self.trainer
-        return ShuffledStreamSampler(
-            len(self.train_set), self.seed, self.batch_size,
-            start_step=trainer.global_step if trainer is not None else 0,
-            rank=trainer.global_rank if trainer is not None else 0,
-            world_size=trainer.world_size if trainer is not None else 1,
-        )
+        step, rank, world_size = ((trainer.global_step, trainer.global_rank, trainer.world_size)
+                                  if trainer is not None else (0, 0, 1))
+        return ShuffledStreamSampler(len(self.train_set), self.seed, self.batch_size,
+                                     start_step=step, rank=rank, world_size=world_size)
 
     def train_dataloader(self) -> DataLoader:
         # Lightning calls this after restoring a checkpoint's loop state, so global_step is the

@@ -159,10 +159,7 @@ def test_a_checkpoint_half_written_by_a_kill_is_passed_over(train_runs, tmp_path
     assert [p.name for p in steps] == ["step0000010.ckpt", "step0000020.ckpt", "step0000030.ckpt"]
     for damaged in (checkpoints / "last.ckpt", steps[-1]):
         damaged.write_bytes(damaged.read_bytes()[: damaged.stat().st_size // 3])
-    # The damaged files are now the newest; the readable one written last is step 20.
-    time.sleep(0.01)
-    for damaged in (checkpoints / "last.ckpt", steps[-1]):
-        damaged.touch()
+    # Rewriting made the damaged files the newest; the readable one written last is step 20.
 
     result = run_pact("train", *TRAIN, train_runs["data"], f"paths.output_dir={root}")
     assert result.returncode == 0, result.stderr[-3000:]
