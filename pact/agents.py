@@ -76,11 +76,14 @@ class ScriptedAgent:
         self.controller = ScriptedController(self.kind, env.world.robot, env.sim_cfg,
                                              env.box_start, **self.plan)
         self.gain_controller.reset()
+        self.reads_wrist_ft = self.controller.force_sensor == "wrist_ft"
 
     def act(self, step: int, obs: Mapping[str, Any]) -> np.ndarray:
         t = step / self.env.obs_hz
+        torque = (self.env.world.robot.contact_torque.copy() if self.reads_wrist_ft
+                  else obs["external_torque"])  # a demonstrator's F/T sensor, or tau_ext
         return self.controller.act(t, np.asarray(obs["joint_position"], dtype=float),
-                                   np.asarray(obs["external_torque"], dtype=float))
+                                   np.asarray(torque, dtype=float))
 
     def gains(self, tick: int) -> tuple[np.ndarray, np.ndarray]:
         return self.gain_controller.tick()

@@ -26,6 +26,7 @@ from sim.config_loader import ConfigError, check, floats, from_mapping, show
 from sim.sensor_config import (  # noqa: F401
     ARM_JOINTS,
     FR3_TORQUE_LIMITS,
+    FRANKA_ROS2_CARTESIAN_THRESHOLDS,
     LIBFRANKA_EXAMPLE_CARTESIAN_THRESHOLDS,
     LIBFRANKA_EXAMPLE_COLLISION_THRESHOLDS,
     RENDERERS,
@@ -167,6 +168,9 @@ class MaxTravel:
         check(self, positive=("forward", "backward", "left", "right"))
 
 
+FORCE_SENSORS = ("tau_ext", "wrist_ft")
+
+
 @dataclass
 class ExpertConfig:
     """The scripted demonstrator (sim/expert.py; the reasoning is there)."""
@@ -181,12 +185,20 @@ class ExpertConfig:
     follow_admittance: float = 0.06  # m/s per N: yields 6 cm/s for every newton of lead
     max_speed: float = 0.35  # m/s
     max_travel: MaxTravel = field(default_factory=MaxTravel)  # m, workspace
+    # What the demonstrator reads the partner's force from: "tau_ext", the FR3's estimate (the
+    # policy's own input), or "wrist_ft", the exact contact wrench, as from a wrist F/T sensor a
+    # lab fits for collecting demonstrations (v2: with FR3-like tau_ext errors the tau_ext expert
+    # scored 44-52 of 64 on fresh seeds, failing after choosing the right direction).
+    force_sensor: str = "tau_ext"
     wrong_distance: float = 0.30  # m the `wrong` policy drives opposite to the partner
     wrong_duration_s: float = 2.0  # s
     # IK rest pose (null-space pull): the lifted pose in the arm's plane, j6 0.97 rad from limit
     rest_q: list[float] = floats(0.0, -0.15, 0.0, -2.125, 0.0, 3.546, 0.0)
 
     def __post_init__(self) -> None:
+        if self.force_sensor not in FORCE_SENSORS:
+            raise ConfigError("ExpertConfig.force_sensor",
+                              f"={self.force_sensor!r}: must be one of {FORCE_SENSORS}")
         check(self, vectors={"rest_q": ARM_JOINTS}, positive=(
             "pre_contact_gap", "settle_s", "reaction_time_s", "detect_force",
             "baseline_time_constant_s", "follow_admittance", "max_speed", "wrong_distance",

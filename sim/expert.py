@@ -81,6 +81,7 @@ class ScriptedController:
         self.baseline_time_constant = expert.baseline_time_constant_s
         self.follow_deadband = expert.follow_deadband
         self.follow_admittance = expert.follow_admittance
+        self.force_sensor = expert.force_sensor  # the agent passes tau_ext or the F/T reading
         self.max_speed = expert.max_speed
         self.max_travel = {d: float(getattr(expert.max_travel, d)) for d in DIRECTIONS}
         self.wrong_distance = expert.wrong_distance

@@ -148,6 +148,8 @@ class FR3(ArmKinematics):
         sensor_errors: the tau_ext noise and drift (sim.sensing.TorqueSensorErrors)
         external_torque: filtered tau_ext estimate, N m (environment on robot)
         raw_external_torque: the unfiltered residual of the last tick, N m
+        contact_torque: the same filter on the exact residual (no sensor errors): J^T of the
+            contact wrench a wrist F/T sensor reads (`ExpertConfig.force_sensor`), N m
         peak_external_torque: max |external_torque| per joint since the last reset, N m
         body_id, joint_indices (list[int]), pad_link, pad_face_link, flange_link (int)
     """
@@ -240,6 +242,7 @@ class FR3(ArmKinematics):
         self._pending: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.external_torque = np.zeros(NUM_JOINTS)
         self.raw_external_torque = np.zeros(NUM_JOINTS)
+        self.contact_torque = np.zeros(NUM_JOINTS)
         self.peak_external_torque = np.zeros(NUM_JOINTS)
         self.last_commanded_torque = np.zeros(NUM_JOINTS)
 
@@ -270,6 +273,7 @@ class FR3(ArmKinematics):
         self.sensor_errors.reset(seed, q)
         self.external_torque = np.zeros(NUM_JOINTS)
         self.raw_external_torque = np.zeros(NUM_JOINTS)
+        self.contact_torque = np.zeros(NUM_JOINTS)
         self.peak_external_torque = np.zeros(NUM_JOINTS)
         self.last_commanded_torque = np.zeros(NUM_JOINTS)
 
@@ -348,6 +352,7 @@ class FR3(ArmKinematics):
         _, qdot = self.state()
         qddot = (qdot - qdot_prev) / self.dt
         self.raw_external_torque = self.inverse_dynamics(q_prev, qdot_prev, qddot) - tau_prev
+        self.contact_torque += self._alpha * (self.raw_external_torque - self.contact_torque)
         if self.sensor_errors.active:  # a real FR3's sensor noise and model-error drift
             self.raw_external_torque = self.raw_external_torque + self.sensor_errors.sample(q_prev)
         self.external_torque = self.external_torque + self._alpha * (

@@ -21,6 +21,10 @@ ARM_JOINTS = 7
 LIBFRANKA_EXAMPLE_COLLISION_THRESHOLDS = (20.0, 20.0, 18.0, 18.0, 16.0, 14.0, 12.0)
 # ... and its Cartesian force / torque thresholds (x, y, z in N; R, P, Y in N m)
 LIBFRANKA_EXAMPLE_CARTESIAN_THRESHOLDS = (20.0, 20.0, 20.0, 25.0, 25.0, 25.0)
+# franka_ros2 (Franka Robotics, franka_example_controllers default_robot_behavior_utils.hpp):
+# the upper (reflex) Cartesian thresholds its controllers set, the vendor's values for a robot in
+# contact; the example's 20 N above are both its lower and upper values, for free motion.
+FRANKA_ROS2_CARTESIAN_THRESHOLDS = (40.0, 40.0, 40.0, 35.0, 35.0, 35.0)
 FR3_TORQUE_LIMITS = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)  # N m: the FR3's joint torque limits
 
 
@@ -66,7 +70,9 @@ class RobotConfig:
     tau_ext_bias_time_constant_s: float = 300.0
     # N, N m: libfranka's Cartesian reflex beside the joint one: |f_x|, |f_y|, |f_z|, |m_x|, |m_y|,
     # |m_z| limits on the wrench estimated from tau_ext at the pad face (world axes = the base
-    # frame's). v2: LIBFRANKA_EXAMPLE_CARTESIAN_THRESHOLDS (setDefaultBehavior); null: off (v1).
+    # frame's). v2: FRANKA_ROS2_CARTESIAN_THRESHOLDS; null: off (v1). With v2's tau_ext errors
+    # the example's 20 N (LIBFRANKA_EXAMPLE_CARTESIAN_THRESHOLDS) tripped on a correct follower in
+    # 9-13 of 32 trials (the partner's squeeze and lead alone reach 15-28 N at the pad).
     cartesian_reflex_thresholds: Any = None
 
     def __post_init__(self) -> None:

@@ -113,7 +113,8 @@ def test_harness_v2_switches_the_fr3_like_sensing_on_and_v1_keeps_it_off():
     v2 = _composed(["preset=smoke", "harness=v2"])
     assert (v2.eval.delay_by_latency, v2.eval.inference_latency_s) == (True, 0.047)
     robot, camera, task = v2.sim.robot, v2.sim.camera, v2.sim.task
-    assert list(robot.cartesian_reflex_thresholds) == [20.0, 20.0, 20.0, 25.0, 25.0, 25.0]
+    assert list(robot.cartesian_reflex_thresholds) == [40.0, 40.0, 40.0, 35.0, 35.0, 35.0]
+    assert v2.sim.expert.force_sensor == "wrist_ft" and v2.sim.expert.max_travel.backward == 0.225
     assert max(robot.tau_ext_model_error_std) == 1.0 and max(robot.tau_ext_noise_std) == 0.2
     assert max(robot.tau_ext_bias_std) == 0.3 and robot.tau_ext_bias_time_constant_s == 300.0
     assert camera.noise_std == 2.0 and task.attribute_drops is True
@@ -123,6 +124,7 @@ def test_harness_v2_switches_the_fr3_like_sensing_on_and_v1_keeps_it_off():
     assert v1.sim.robot.cartesian_reflex_thresholds is None and v1.sim.camera.noise_std == 0.0
     assert not any(v1.sim.robot.tau_ext_bias_std) and v1.sim.task.attribute_drops is False
     assert not any(v1.sim.robot.tau_ext_model_error_std)
+    assert v1.sim.expert.force_sensor == "tau_ext" and v1.sim.expert.max_travel.backward == 0.30
 
 
 def test_harness_v2_turns_the_frozen_frame_detector_on():

@@ -14,12 +14,14 @@ ROOT = Path(__file__).resolve().parents[2]
 _CACHE: dict[str, dict] = {}
 
 
-def load_configs() -> tuple[dict, dict]:
-    """(sim_cfg, human_cfg): conf/sim/default.yaml and conf/human/v1.yaml over the typed defaults
-    (sim/config.py), as plain dicts with every key, fresh copies."""
-    if not _CACHE:
-        sim = yaml.safe_load((ROOT / "conf" / "sim" / "default.yaml").read_text()) or {}
-        human = yaml.safe_load((ROOT / "conf" / "human" / "v1.yaml").read_text()) or {}
-        _CACHE["sim"] = dataclasses.asdict(as_sim_config(sim))
-        _CACHE["human"] = dataclasses.asdict(as_human_config(human))
-    return copy.deepcopy(_CACHE["sim"]), copy.deepcopy(_CACHE["human"])
+def load_configs(harness: str = "v1") -> tuple[dict, dict]:
+    """(sim_cfg, human_cfg) of a harness over the typed defaults (sim/config.py), as plain dicts
+    with every key, fresh copies: v1 is conf/sim/default.yaml + conf/human/v1.yaml, v2 is
+    conf/sim/v2.yaml + conf/human/v2.yaml."""
+    if harness not in _CACHE:
+        sim_name = {"v1": "default", "v2": "v2"}[harness]
+        sim = yaml.safe_load((ROOT / "conf" / "sim" / f"{sim_name}.yaml").read_text()) or {}
+        human = yaml.safe_load((ROOT / "conf" / "human" / f"{harness}.yaml").read_text()) or {}
+        _CACHE[harness] = (dataclasses.asdict(as_sim_config(sim)),
+                           dataclasses.asdict(as_human_config(human)))
+    return copy.deepcopy(_CACHE[harness][0]), copy.deepcopy(_CACHE[harness][1])

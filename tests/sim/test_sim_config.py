@@ -80,6 +80,7 @@ ADDED_SIM_KEYS_OFF = {
               "tau_ext_bias_time_constant_s": 300.0, "cartesian_reflex_thresholds": None},
     "camera": {"noise_std": 0.0},
     "task": {"attribute_drops": False},
+    "expert": {"force_sensor": "tau_ext"},
 }
 
 

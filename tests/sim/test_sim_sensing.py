@@ -131,6 +131,66 @@ def test_cartesian_reflex_trips_on_a_pad_force_the_joint_reflex_lets_pass():
     assert set(below) == {None}
 
 
+def test_v2_cartesian_thresholds_are_franka_ros2s_and_trip_above_them_only():
+    from sim.config import FRANKA_ROS2_CARTESIAN_THRESHOLDS
+
+    sim, _ = load_configs("v2")
+    thresholds = sim["robot"]["cartesian_reflex_thresholds"]
+    assert tuple(thresholds) == FRANKA_ROS2_CARTESIAN_THRESHOLDS
+    _, causes, _, _ = _hold_against(30.0, thresholds)  # tripped libfranka's example 20 N
+    assert set(causes) == {None}
+    _, causes, _, _ = _hold_against(45.0, thresholds)  # the joint reflex trips at ~58 N
+    assert causes[-1] == "cartesian"
+
+
+def test_the_wrist_ft_reading_is_the_exact_contact_torque_without_the_tau_ext_errors():
+    noisy_cfg = RobotConfig(tau_ext_noise_std=V2_NOISE, tau_ext_bias_std=V2_BIAS,
+                            tau_ext_bias_time_constant_s=0.5)
+    client, noisy = _robot(noisy_cfg, seed=3)
+    clean_client, clean = _robot(RobotConfig(), seed=3)
+    for _ in range(250):
+        for c, robot in ((client, noisy), (clean_client, clean)):
+            tick(c, robot, Q_HOLD, K_HIGH, D_HIGH, force=(10.0, 0.0, 0.0))
+    np.testing.assert_array_equal(noisy.contact_torque, clean.external_torque)
+    assert not np.allclose(noisy.external_torque, clean.external_torque, atol=0.05)
+    force = noisy.external_wrench()  # tau_ext's wrench is off; the F/T reading's is exact
+    from sim.sensing import external_wrench
+    exact = external_wrench(noisy.jacobian(noisy.state()[0]), noisy.contact_torque)
+    np.testing.assert_allclose(exact[:3], [10.0, 0.0, 0.0], atol=0.3)
+    assert np.abs(force[:3] - exact[:3]).max() > 0.3
+    for c in (client, clean_client):
+        p.disconnect(c)
+
+
+def test_a_wrist_ft_expert_reads_the_contact_torque_and_a_tau_ext_expert_reads_obs():
+    sim, human = load_configs("v2")
+    sim["episode_steps"] = 160
+    seen = {}
+    for sensor in ("tau_ext", "wrist_ft"):
+        sim["expert"]["force_sensor"] = sensor
+        env = TransportEnv(sim, human, render=False)
+        agent = ScriptedAgent.at_fixed_gains("expert", env, "high")
+        readings = seen[sensor] = []
+        reset = agent.reset
+
+        def spying_reset(obs, reset=reset, agent=agent, env=env, readings=readings):
+            reset(obs)
+            act = agent.controller.act
+
+            def spy(t, q, torque):
+                readings.append((np.array(torque), env.world.robot.contact_torque.copy()))
+                return act(t, q, torque)
+            agent.controller.act = spy
+
+        agent.reset = spying_reset
+        run_episode(env, agent, TrialSpec(0, "left", 5))
+        env.close()
+    torque, contact = seen["wrist_ft"][150]
+    np.testing.assert_array_equal(torque, contact)
+    torque, contact = seen["tau_ext"][150]
+    assert not np.allclose(torque, contact, atol=0.05)  # the FR3 estimate, with its errors
+
+
 def test_the_env_names_the_cartesian_reflex_and_keeps_the_failure_reason():
     sim, human = load_configs()
     sim["robot"]["cartesian_reflex_thresholds"] = [2.0, 2.0, 2.0, 25.0, 25.0, 25.0]
