@@ -18,5 +18,5 @@ defaults:
   - trainer: default
   - logger: wandb
   - eval: default
-  - harness: v1           # v1 | v2: partner model + sensing (harness/v2 picks sim=v2, human=v2)
+  - harness: v2           # v2 | v1: partner model + sensing (harness/v2 picks sim=v2, human=v2)
   - preset: small          # smoke | small | paper

@@ -84,7 +84,7 @@ class ConfigSchema:
 
     seed: int = 0
     preset_name: str = "small"
-    harness_name: str = "v1"
+    harness_name: str = "v2"
     policy: Any = None  # exported policy dir, or a scripted policy name (hold, wrong)
     exp_name: str = "none"
     ckpt_path: Any = None

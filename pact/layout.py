@@ -75,11 +75,18 @@ def multirun_job_dir() -> Path | None:
     return None
 
 
+DEFAULT_HARNESS = "v2"  # conf/config.yaml's `harness`; its artefacts carry no suffix
+
+
+def harness_suffix(harness: str) -> str:
+    """'' for the default harness, '_<harness>' for any other (v1's runs: ``small_v1``)."""
+    return "" if harness == DEFAULT_HARNESS else f"_{harness}"
+
+
 def run_group(cfg: DictConfig) -> str:
-    """The folder name of a preset's runs and report: ``<preset>`` for harness v1 (the layout
-    every earlier result used), ``<preset>_<harness>`` for any other harness."""
-    harness = str(cfg.get("harness_name", "v1"))
-    return str(cfg.preset_name) if harness == "v1" else f"{cfg.preset_name}_{harness}"
+    """The folder name of a preset's runs and report: ``<preset>`` for the default harness,
+    ``<preset>_<harness>`` for any other: runs of different harnesses never share a folder."""
+    return f"{cfg.preset_name}{harness_suffix(str(cfg.get('harness_name', DEFAULT_HARNESS)))}"
 
 
 def runs_dir(cfg: DictConfig) -> Path:

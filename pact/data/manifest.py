@@ -67,13 +67,15 @@ class EpisodePlan:
 
 def store_dir_of(cfg: Any) -> Path:
     """``${paths.data_dir}/<data.name>`` (data_dir defaults to ``${paths.output_dir}/data``),
-    ``<data.name>_<harness>`` for a harness other than v1: demonstrations recorded with another
-    partner model are another store (``pact.layout.run_group`` names runs the same way)."""
+    ``<data.name>_<harness>`` for a harness other than the default (v2): demonstrations recorded
+    with another partner model are another store (``pact.layout.run_group`` names runs alike)."""
+    from pact.layout import DEFAULT_HARNESS, harness_suffix
+
     paths = cfg.paths
     data_dir = paths.data_dir if "data_dir" in paths else Path(str(paths.output_dir)) / "data"
-    harness = str(cfg.get("harness_name", "v1")) if hasattr(cfg, "get") else "v1"
-    name = str(cfg.data.name) if harness == "v1" else f"{cfg.data.name}_{harness}"
-    return Path(str(data_dir)) / name
+    harness = str(cfg.get("harness_name", DEFAULT_HARNESS)) if hasattr(cfg, "get") else (
+        DEFAULT_HARNESS)
+    return Path(str(data_dir)) / f"{cfg.data.name}{harness_suffix(harness)}"
 
 
 def condition_key(stiffness: str, direction: str) -> str:

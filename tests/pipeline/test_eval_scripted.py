@@ -37,7 +37,7 @@ def test_hold_and_wrong_fail_for_physical_reasons(policy: str, tmp_path: Path) -
     results = eval_cli(tmp_path, f"policy={policy}")
     assert results["average"]["successes"] == 0
     reasons = {t["failure_reason"] for t in results["trials"]}
-    assert reasons <= {"torque_limit", "wrong_direction", "drop", "timeout"}
+    assert reasons <= {"torque_limit", "wrong_direction", "drop", "partner_released", "timeout"}
     assert reasons - {"timeout"}, "at least one failure must come from the physics"
 
 

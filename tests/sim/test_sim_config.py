@@ -117,7 +117,8 @@ def test_hydra_composes_the_typed_sections_to_the_former_values(name: str):
     import pact.config  # noqa: F401  (registers the schema)
 
     with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
-        cfg = compose("config", overrides=["preset=paper", f"human={name}"])  # paper: 640x480
+        overrides = ["preset=paper", "harness=v1", f"human={name}"]  # paper: 640x480
+        cfg = compose("config", overrides=overrides)
     assert exact(OmegaConf.to_container(cfg.sim, resolve=True)) == exact(former_sim())
     assert exact(OmegaConf.to_container(cfg.human, resolve=True)) == exact(former_human(name))
     # and sim/ reads the composed DictConfig directly
