@@ -107,8 +107,17 @@ def policy_dir(cfg: DictConfig, model_kind: str | None = None) -> Path:
     return train_dir(cfg, model_kind) / POLICY_DIRNAME
 
 
+SCRIPTED_POLICIES = ("expert", "hold", "wrong")  # sim.expert's controllers, by name
+
+
 def eval_dir(cfg: DictConfig, exp_name: str | None = None) -> Path:
-    return runs_dir(cfg) / f"eval_{exp_name or cfg.exp_name}"
+    """``eval_<exp>``; ``+exp=expert`` is named by the scripted policy and the gains it ran at
+    (``eval_expert_fixed_low``, ``eval_hold_fixed_high``), so evaluating it at other gains never
+    overwrites an earlier results.json."""
+    name = exp_name or str(cfg.exp_name)
+    if exp_name is None and name == "expert" and str(cfg.get("policy")) in SCRIPTED_POLICIES:
+        name = f"{cfg.policy}_{cfg.controller.name}"
+    return runs_dir(cfg) / f"eval_{name}"
 
 
 def mechanism_dir(cfg: DictConfig) -> Path:

@@ -22,11 +22,13 @@ def eval_cli(out: Path, *overrides: str) -> dict:
         cwd=ROOT, capture_output=True, text=True, env=env, timeout=600,
     )
     assert result.returncode == 0, result.stderr[-3000:]
-    return json.loads((out / "runs" / "smoke" / "eval_expert" / "results.json").read_text())
+    (run,) = (out / "runs" / "smoke").glob("eval_*")  # named by the policy and its gains
+    return {**json.loads((run / "results.json").read_text()), "dir": run.name}
 
 
 def test_expert_succeeds_at_low_stiffness(tmp_path: Path) -> None:
     results = eval_cli(tmp_path, "controller=fixed_low")
+    assert results["dir"] == "eval_expert_fixed_low"
     assert results["average"]["trials"] == 4
     assert results["average"]["successes"] == 4, results["failure_reasons"]
     assert set(results["by_direction"]) == {"right", "forward", "left", "backward"}
@@ -35,6 +37,7 @@ def test_expert_succeeds_at_low_stiffness(tmp_path: Path) -> None:
 @pytest.mark.parametrize("policy", ["hold", "wrong"])
 def test_hold_and_wrong_fail_for_physical_reasons(policy: str, tmp_path: Path) -> None:
     results = eval_cli(tmp_path, f"policy={policy}")
+    assert results["dir"] == f"eval_{policy}_fixed_high"  # conf/exp/expert.yaml's gains
     assert results["average"]["successes"] == 0
     reasons = {t["failure_reason"] for t in results["trials"]}
     assert reasons <= {"torque_limit", "wrong_direction", "drop", "partner_released", "timeout"}
