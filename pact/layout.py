@@ -78,15 +78,17 @@ def multirun_job_dir() -> Path | None:
 DEFAULT_HARNESS = "v2"  # conf/config.yaml's `harness`; its artefacts carry no suffix
 
 
-def harness_suffix(harness: str) -> str:
-    """'' for the default harness, '_<harness>' for any other (v1's runs: ``small_v1``)."""
+def harness_suffix(cfg) -> str:
+    """'' for the default harness, '_<harness_name>' for any other (v1's runs: ``small_v1``)."""
+    harness = str(cfg.get("harness_name", DEFAULT_HARNESS)) if hasattr(cfg, "get") else (
+        DEFAULT_HARNESS)
     return "" if harness == DEFAULT_HARNESS else f"_{harness}"
 
 
 def run_group(cfg: DictConfig) -> str:
     """The folder name of a preset's runs and report: ``<preset>`` for the default harness,
     ``<preset>_<harness>`` for any other: runs of different harnesses never share a folder."""
-    return f"{cfg.preset_name}{harness_suffix(str(cfg.get('harness_name', DEFAULT_HARNESS)))}"
+    return f"{cfg.preset_name}{harness_suffix(cfg)}"
 
 
 def runs_dir(cfg: DictConfig) -> Path:

@@ -29,9 +29,10 @@ Estimator. PyBullet integrates semi-implicitly: qdot_{k+1} = qdot_k + dt M(q_k)^
 tau_ext - c(q_k, qdot_k) - g(q_k)), with contact and joint-limit impulses inside tau_ext. Inverting
 that one step is exact, so the raw residual is
     r_k = ID(q_k, qdot_k, (qdot_{k+1} - qdot_k) / dt) - tau_cmd_k      (one inverse-dynamics call)
-plus, when configured (`tau_ext_noise_std`, `tau_ext_bias_std`; zero by default), a real FR3's
-errors: white sensor noise and a slowly drifting bias (model error, payload, friction), zeroed at
-every reset, seeded by the trial seed (`reset(q, seed=...)`; sim/sensing.py). It is low-passed
+plus, when configured (`tau_ext_noise_std`, `tau_ext_model_error_std`, `tau_ext_bias_std`; zero
+by default), a real FR3's errors: white sensor noise, a pose-dependent model error and a slowly
+drifting bias, zeroed at every reset, seeded by the trial seed (`reset(q, seed=...)`;
+sim/sensing.py); `contact_torque` is the exact residual (a wrist F/T sensor). Both are low-passed
 with a first-order filter of cut-off f_c (`estimator_cutoff_hz`):
     tau_ext_k = tau_ext_{k-1} + alpha (r_k - tau_ext_{k-1}),  alpha = 1 - exp(-2 pi f_c dt).
 This is the discrete form of a momentum observer with gain K_O = 2 pi f_c (whose output obeys
@@ -43,11 +44,11 @@ Joint friction is not modelled (zero in the URDF and here): the real FR3's estim
 friction model, so friction would not appear in tau_ext anyway (that model's error is part of
 the drifting bias above).
 
-Reflex: `reflex_tripped()` is true when any |tau_ext_j| exceeds its threshold (default the
-libfranka example collision thresholds 20, 20, 18, 18, 16, 14, 12 N m: the joint reflex) or, with
-`cartesian_reflex_thresholds` set (libfranka's example: 20, 20, 20 N, 25, 25, 25 N m; off by
-default), any |component| of the wrench estimated from tau_ext at the pad face, w = (J^T)^+ tau_ext
-(`external_wrench`: the Cartesian reflex). `reflex_cause()` says which; both stop the robot.
+Reflex: `reflex_tripped()` is true when any |tau_ext_j| exceeds its threshold (the joint reflex;
+default libfranka's example collision thresholds 20, 20, 18, 18, 16, 14, 12 N m) or, with
+`cartesian_reflex_thresholds` set (off by default; v2: franka_ros2's 40 N x3, 35 N m x3), any
+|component| of the pad-face wrench w = (J^T)^+ tau_ext (`external_wrench`: the Cartesian reflex).
+`reflex_cause()` says which; both stop the robot.
 
 Kinematics (pad pose, Jacobian, IK) is NumPy in sim/kinematics.py: `FR3` is an `ArmKinematics`
 built from the URDF's joint origins, so it never touches the simulation state. The pad pose is that

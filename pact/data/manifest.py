@@ -69,13 +69,11 @@ def store_dir_of(cfg: Any) -> Path:
     """``${paths.data_dir}/<data.name>`` (data_dir defaults to ``${paths.output_dir}/data``),
     ``<data.name>_<harness>`` for a harness other than the default (v2): demonstrations recorded
     with another partner model are another store (``pact.layout.run_group`` names runs alike)."""
-    from pact.layout import DEFAULT_HARNESS, harness_suffix
+    from pact.layout import harness_suffix
 
     paths = cfg.paths
     data_dir = paths.data_dir if "data_dir" in paths else Path(str(paths.output_dir)) / "data"
-    harness = str(cfg.get("harness_name", DEFAULT_HARNESS)) if hasattr(cfg, "get") else (
-        DEFAULT_HARNESS)
-    return Path(str(data_dir)) / f"{cfg.data.name}{harness_suffix(harness)}"
+    return Path(str(data_dir)) / f"{cfg.data.name}{harness_suffix(cfg)}"
 
 
 def condition_key(stiffness: str, direction: str) -> str:
