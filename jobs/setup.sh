@@ -28,8 +28,8 @@ fi
 
 # Re-install only when pyproject.toml changed since the last successful install.
 stamp=.venv/.pact-installed
-if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || ! "$PY" -c 'import pact, sim' 2>/dev/null; then
-    "$PY" -m pip install --quiet -e '.[dev]'
+if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || ! "$PY" -c 'import pact, sim, franky, franky_sim' 2>/dev/null; then
+    "$PY" -m pip install --quiet -e '.[dev,robot]'
     touch "$stamp"
 fi
 "$PY" -c 'import torch; assert torch.__version__.startswith("2.13.0"), torch.__version__' || {

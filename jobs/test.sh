@@ -3,5 +3,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash jobs/setup.sh
-export WANDB_MODE=offline MPLBACKEND=Agg
+# PACT_REQUIRE_ROBOT=1: the robot bridge's end-to-end tests fail (not skip) without franky.
+export WANDB_MODE=offline MPLBACKEND=Agg PACT_REQUIRE_ROBOT=1
 .venv/bin/python -m pytest -q "$@"

@@ -34,6 +34,7 @@ from pact.control.profiles import TABLE_I
 from pact.errors import PactError
 from pact.mechanism_config import MechanismConfig
 from pact.model.config import ModelConfig
+from pact.robot.config import RobotBridgeConfig
 from pact.schema import (
     LOGGER_KINDS,
     BenchConfig,
@@ -80,6 +81,7 @@ class ConfigSchema:
         pipeline: the pipeline's stages (PipelineConfig).
         bench: the bench stage (BenchConfig).
         mechanism: the mechanism gate (MechanismConfig).
+        robot: the real-FR3 bridge of pact.deploy (RobotBridgeConfig).
     """
 
     seed: int = 0
@@ -104,12 +106,13 @@ class ConfigSchema:
     pipeline: PipelineConfig = field(default_factory=PipelineConfig)
     bench: BenchConfig = field(default_factory=BenchConfig)
     mechanism: MechanismConfig = field(default_factory=MechanismConfig)
+    robot: RobotBridgeConfig = field(default_factory=RobotBridgeConfig)
 
 
 # The sections validate_config builds with OmegaConf; sim and human are built by sim/'s own
 # loader (sim/ imports nothing from pact or Hydra), which names the key the same way.
 TYPED_SECTIONS = ("paths", "logger", "eval", "data", "controller", "model", "trainer",
-                  "calibrate", "report", "pipeline", "bench", "mechanism")
+                  "calibrate", "report", "pipeline", "bench", "mechanism", "robot")
 
 
 def register_configs() -> None:

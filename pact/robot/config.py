@@ -1,0 +1,137 @@
+"""The ``robot`` section of the config tree: how ``pact.deploy`` connects to and guards an FR3.
+
+Every default is a documented field here (conf/config.yaml has no group file for it); override
+on the command line, e.g. ``python -m pact.deploy robot.host=172.16.0.2 policy=<dir>``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from sim.sensor_config import (
+    FRANKA_ROS2_CARTESIAN_THRESHOLDS,
+    LIBFRANKA_EXAMPLE_COLLISION_THRESHOLDS,
+)
+
+CAMERA_KINDS = ("opencv", "realsense", "synthetic")
+SYNTHETIC_FAULTS = ("none", "black", "frozen")
+
+
+@dataclass
+class CameraSourceConfig:
+    """Where the bridge's RGB frames come from.
+
+    kind: opencv | realsense (pyrealsense2, the paper's D435) | synthetic (a moving test
+        pattern, for tests and dry runs without a camera).
+    device: for opencv, a capture index such as 0, or a video file / URL.
+    capture_width: px asked of the camera (the paper's 640); capture_height: px (480). The frames
+        are then resized to ``sim.camera.width x height``, the size the policy was trained on
+        (the harness renders at that size), so the policy's own preprocessing runs unchanged.
+    fps: frames per second asked of the camera (the paper's 30).
+    synthetic_fault: none | black | frozen: the synthetic camera turns black or freezes ...
+    synthetic_fault_after_s: ... this many seconds after its first frame (tests the fail-safe).
+    """
+
+    kind: str = "opencv"
+    device: str = "0"
+    capture_width: int = 640
+    capture_height: int = 480
+    fps: int = 30
+    synthetic_fault: str = "none"
+    synthetic_fault_after_s: float = 2.0
+
+
+@dataclass
+class RobotBridgeConfig:
+    """The FR3 connection and the bridge's guards (pact/robot).
+
+    host: the FCI address of the robot (or of a franky-sim server).
+    realtime: enforce (a real-time kernel, as libfranka requires on a real FR3) | ignore (a
+        stock kernel or franky-sim; libfranka then does not demand real-time scheduling).
+    dry_run: read the robot's state, the camera and the policy, compute every command, record it,
+        but start no motion: the robot is never commanded (``python -m pact.deploy --dry-run``).
+    duration_s: the trial length in s (the harness's 420 steps = 14 s); a stop signal ends it early.
+    direction: a label recorded with the episode (the partner's intended direction, if known).
+    start_tolerance_rad: refuse to start unless every joint is this close to the policy's start
+        pose (``sim.robot.home_q``, where every demonstration began).
+    bias_window_s: tau_ext_hat_filtered is averaged this long at rest before the trial and that
+        mean subtracted, as the harness zeroes tau_ext at the reset pose (franky-sim reads about
+        -9 / +22 N m on joints 2 / 4 at rest; a real FR3 with a payload shows offsets too).
+    max_bias_nm: refuse to start if any joint's bias exceeds this (a wrong payload or a person
+        touching the arm during zeroing).
+    torque_thresholds: the joint reflex (libfranka ``set_collision_behavior``, N m): the harness's
+        thresholds, so a trial on the robot stops where a trial in the harness does.
+    force_thresholds: the Cartesian reflex (N, N m): harness v2's (franka_ros2's) values.
+    gains_time_constant_s: franky's exponential smoothing of gain updates; the runtime's slew
+        limiter already smooths alpha, so this only removes the 2 ms steps (4 ms).
+    inference_timeout_s: a policy answer later than this is a fault (the low profile); the
+        default is the paper's 133 ms inference period.
+    frozen_image_steps: identical consecutive camera frames that count as a frozen camera (a real
+        sensor never repeats a frame bit for bit; the harness leaves this check off).
+    release_s: on a stop, the bridge holds the last target and slews to the low profile for this
+        long before it ends the motion.
+    clock_timeout_s: the robot's clock must advance within this wall time, else the bridge stops.
+    record_dir: where the episode file and the timing report go (``${paths.runs_dir}/deploy``).
+    camera: the image source (CameraSourceConfig).
+    """
+
+    host: str = "172.16.0.2"
+    realtime: str = "enforce"
+    dry_run: bool = False
+    duration_s: float = 14.0
+    direction: str = "unknown"
+    start_tolerance_rad: float = 0.05
+    bias_window_s: float = 0.5
+    max_bias_nm: float = 40.0
+    torque_thresholds: list[float] = field(
+        default_factory=lambda: list(LIBFRANKA_EXAMPLE_COLLISION_THRESHOLDS))
+    force_thresholds: list[float] = field(
+        default_factory=lambda: list(FRANKA_ROS2_CARTESIAN_THRESHOLDS))
+    gains_time_constant_s: float = 0.004
+    inference_timeout_s: float = 0.133
+    frozen_image_steps: int = 10
+    release_s: float = 1.0
+    clock_timeout_s: float = 0.1
+    record_dir: str = "${paths.runs_dir}/deploy"
+    camera: CameraSourceConfig = field(default_factory=CameraSourceConfig)
+
+    def __post_init__(self) -> None:
+        def fail(key: str, message: str) -> None:
+            raise ValueError(f"robot.{key}: {message}")
+
+        if self.realtime not in ("enforce", "ignore"):
+            fail("realtime", f"={self.realtime!r}: must be enforce or ignore")
+        if len(self.torque_thresholds) != 7 or min(self.torque_thresholds) <= 0:
+            fail("torque_thresholds", f"={self.torque_thresholds}: must be 7 positive numbers")
+        if len(self.force_thresholds) != 6 or min(self.force_thresholds) <= 0:
+            fail("force_thresholds", f"={self.force_thresholds}: must be 6 positive numbers")
+        for key in ("duration_s", "start_tolerance_rad", "bias_window_s", "max_bias_nm",
+                    "gains_time_constant_s", "inference_timeout_s", "release_s",
+                    "clock_timeout_s"):
+            if not getattr(self, key) > 0:
+                fail(key, f"={getattr(self, key)}: must be > 0")
+        if self.camera.kind not in CAMERA_KINDS:
+            fail("camera.kind", f"={self.camera.kind!r}: must be one of {CAMERA_KINDS}")
+        if self.camera.synthetic_fault not in SYNTHETIC_FAULTS:
+            fail("camera.synthetic_fault",
+                 f"={self.camera.synthetic_fault!r}: must be one of {SYNTHETIC_FAULTS}")
+
+
+def fr3_joint_limits() -> tuple[list[float], list[float]]:
+    """(lower, upper) rad of the 7 arm joints, read from the harness's FR3 URDF (sim/assets),
+    which takes them from franka_description's joint_limits.yaml: one source for both."""
+    import xml.etree.ElementTree as ElementTree
+    from pathlib import Path
+
+    import sim
+
+    urdf = Path(sim.__file__).resolve().parent / "assets" / "fr3.urdf"
+    lower, upper = [], []
+    for joint in ElementTree.parse(urdf).getroot().iter("joint"):
+        limit = joint.find("limit")
+        if joint.get("type") == "revolute" and limit is not None:
+            lower.append(float(limit.get("lower")))
+            upper.append(float(limit.get("upper")))
+    if len(lower) != 7:
+        raise ValueError(f"{urdf}: expected 7 revolute arm joints, found {len(lower)}")
+    return lower, upper

@@ -1,0 +1,89 @@
+"""Helpers of the robot-bridge tests: a franky-sim server and ``python -m pact.deploy`` runs.
+
+The bridge is only ever exercised as the real command in its own process (as a lab runs it),
+against ``python -m pact.robot.sim_server`` on 127.0.0.1 (franky-sim's fixed port 1337, so one
+server at a time; a server serves one client and exits when it leaves).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+HOME_Q = [0.0, -0.625, 0.0, -2.35, 0.0, 3.296, 0.0]  # sim.robot.home_q
+# sigma_min above any spread the random tiny policy makes: sigma_norm 0, alpha 1 (the high
+# profile) until a fault, so a fault's drop to the low profile is visible in the gains.
+HIGH_ALPHA_CALIBRATION = {"sigma_min": 50.0, "sigma_max": 100.0}
+
+
+def require_franky() -> None:
+    """Skip without the robot extra, unless PACT_REQUIRE_ROBOT=1 (CI) makes that a failure."""
+    for module in ("franky", "franky_sim"):
+        try:
+            __import__(module)
+        except ImportError:
+            if os.environ.get("PACT_REQUIRE_ROBOT") == "1":
+                pytest.fail(f"{module} is missing but PACT_REQUIRE_ROBOT=1: pip install -e "
+                            "'.[robot]'")
+            pytest.skip(f"{module} not installed (pip install -e '.[robot]')")
+
+
+@contextmanager
+def sim_server(q0: list[float] | None = None, timeout_s: float = 60.0):
+    """A franky-sim FR3 at 127.0.0.1, started at q0 (default: home), killed afterwards."""
+    command = [sys.executable, "-u", "-m", "pact.robot.sim_server"]
+    if q0 is not None:
+        command += ["--q0", ",".join(str(v) for v in q0)]
+    server = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + timeout_s
+        line = ""
+        while time.monotonic() < deadline:
+            line = server.stdout.readline()
+            if line.startswith("ready") or not line and server.poll() is not None:
+                break
+        assert line.startswith("ready"), f"franky-sim did not start: {line!r}"
+        yield server
+    finally:
+        server.kill()
+        server.wait()
+
+
+def deploy_command(out: Path, policy: Path, *overrides: str) -> list[str]:
+    return [sys.executable, "-m", "pact.deploy", "robot.host=127.0.0.1", "robot.realtime=ignore",
+            "robot.camera.kind=synthetic", f"policy={policy}", "preset=smoke", "logger=none",
+            f"paths.output_dir={out}", f"hydra.run.dir={out}/hydra", *overrides]
+
+
+def run_deploy(out: Path, policy: Path, *overrides: str, timeout_s: float = 120.0
+               ) -> subprocess.CompletedProcess:
+    return subprocess.run(deploy_command(out, policy, *overrides), cwd=ROOT,
+                          capture_output=True, text=True, timeout=timeout_s)
+
+
+def policy_pid(stderr_line: str) -> int | None:
+    match = re.search(r"\(pid (\d+)\)", stderr_line)
+    return int(match.group(1)) if match else None
+
+
+def outputs(out: Path) -> tuple[dict, dict, dict, Path]:
+    """(episode record, its meta, timing, episode path) of the run's one trial."""
+    from pact.data.episode_file import load_episode
+
+    folder = out / "runs" / "deploy"
+    (episode,) = sorted(folder.glob("episode_*.zip"))
+    (timing,) = sorted(folder.glob("timing_*.json"))
+    (result,) = sorted(folder.glob("result_*.json"))
+    record, meta = load_episode(episode)
+    return record, meta, {**json.loads(timing.read_text()),
+                          "result": json.loads(result.read_text())}, episode

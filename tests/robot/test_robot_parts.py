@@ -1,0 +1,108 @@
+"""The bridge's parts without a robot: cameras, the config's checks, the policy process, limits."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+
+import numpy as np
+import pytest
+from robot_test_utils import HOME_Q, ROOT
+
+
+def test_synthetic_camera_moves_then_turns_black_or_freezes():
+    from pact.control.input_checks import InputChecks
+    from pact.control.runtime_config import RuntimeConfig
+    from pact.robot.camera import SyntheticCamera
+
+    now = [0.0]
+    checks = InputChecks(RuntimeConfig(frozen_image_steps=3))
+    torque = np.zeros(7)
+    black = SyntheticCamera(64, 48, "black", 1.0, clock=lambda: now[0])
+    frozen = SyntheticCamera(64, 48, "frozen", 1.0, clock=lambda: now[0])
+    for t in (0.0, 0.1, 0.2, 0.3):
+        now[0] = t
+        frame = black.read()
+        frozen.read()  # both cameras start their clocks at t = 0
+        assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8
+        assert checks.faults(frame, torque) == []  # a moving pattern is a valid frame
+    now[0] = 1.5
+    assert checks.faults(black.read(), torque) == ["black_image"]
+    checks.reset()
+    faults = []
+    for t in (1.1, 1.2, 1.3, 1.4, 1.5):
+        now[0] = t
+        faults = checks.faults(frozen.read(), torque)
+    assert faults == ["frozen_image"]
+
+
+def test_opencv_camera_reads_a_file_at_the_trained_size(tmp_path):
+    import cv2
+
+    from pact.robot.camera import OpenCVCamera
+
+    path = tmp_path / "clip.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (640, 480))
+    for i in range(3):
+        writer.write(np.full((480, 640, 3), 40 * i + 20, np.uint8))
+    writer.release()
+    camera = OpenCVCamera(str(path), 128, 96)
+    frame = camera.read()
+    camera.close()
+    assert frame.shape == (96, 128, 3) and frame.dtype == np.uint8
+
+
+def test_bad_robot_config_names_the_key():
+    from pact.robot.config import RobotBridgeConfig
+
+    with pytest.raises(ValueError, match="robot.torque_thresholds"):
+        RobotBridgeConfig(torque_thresholds=[20.0] * 6)
+    with pytest.raises(ValueError, match="robot.camera.kind"):
+        from pact.robot.config import CameraSourceConfig
+
+        RobotBridgeConfig(camera=CameraSourceConfig(kind="webcam"))
+
+
+def test_joint_limits_are_the_fr3s():
+    from pact.robot.config import fr3_joint_limits
+
+    lower, upper = fr3_joint_limits()
+    assert lower[0] == -2.7437 and upper[3] == -0.1518 and lower[5] == 0.5445  # FR3 datasheet
+    assert all(lo < q < hi for lo, q, hi in zip(lower, HOME_Q, upper))
+
+
+def test_connect_refuses_without_the_heap_setting(monkeypatch):
+    from pact.robot import connect
+
+    monkeypatch.delenv(connect.HEAP_VARIABLE, raising=False)
+    if connect.franky is None:
+        pytest.skip("franky not installed")
+    with pytest.raises(connect.ConnectError, match="MALLOC_PERTURB_=255"):
+        connect.connect("127.0.0.1", "ignore")
+
+
+def test_dead_or_slow_policy_process_is_a_fault_not_a_hang(tmp_path):
+    sys.path.insert(0, str(ROOT / "tests" / "reliability"))
+    from reliability_utils import make_tiny_policy
+
+    from pact.robot.policy_process import PolicyUnavailable, RemotePolicy
+
+    policy_dir = make_tiny_policy(tmp_path / "policy", HOME_Q)
+    image, torque = np.full((48, 64, 3), 128, np.uint8), np.zeros(7)
+    remote = RemotePolicy(policy_dir, num_samples=4, seed=0, timeout_s=5.0)
+    try:
+        chunks = remote.sample(image, torque)
+        assert chunks.shape[0] == 4 and np.all(np.isfinite(chunks))
+        assert np.allclose(remote.denormalize(chunks[0])[:, 0], HOME_Q[0], atol=1.0)
+        remote.timeout_s = 1e-6  # far below any inference: a late answer
+        with pytest.raises(PolicyUnavailable, match="no answer"):
+            remote.sample(image, torque)
+        remote.timeout_s = 5.0
+        assert remote.sample(image, torque).shape == chunks.shape  # the late answer is dropped
+        os.kill(remote.pid, signal.SIGKILL)
+        remote.process.wait()
+        with pytest.raises(PolicyUnavailable, match="gone"):
+            remote.sample(image, torque)
+    finally:
+        remote.close()
