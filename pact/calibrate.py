@@ -95,8 +95,10 @@ def sigma_ema_trace(policy, record: dict[str, np.ndarray], controller: DictConfi
 def calibration_hash(cfg: DictConfig, policy_path: Path) -> str:
     policy_config = read_json(policy_path / CONFIG_NAME, "policy config")
     keys = ("gamma", "w_start", "w_end", "eps", "num_samples", "inference_every")
+    closed_loop = (to_container(cfg.sim), to_container(cfg.human), to_container(cfg.eval)) \
+        if cfg.calibrate.mode == "closed_loop" else None  # what decides the trials
     return config_hash(policy_config, {k: cfg.controller[k] for k in keys}, cfg.calibrate,
-                       cfg.data.name, cfg.seed)
+                       cfg.data.name, cfg.seed, *([closed_loop] if closed_loop else []))
 
 
 def up_to_date(cfg: DictConfig) -> bool:
@@ -128,9 +130,16 @@ def run(cfg: DictConfig) -> Path:
     if not policy.is_stochastic:
         raise PactError(f"{policy_path}: calibration needs a stochastic (CVAE) policy")
     store = store_dir_of(cfg)
-    manifest = read_manifest(store)
-    episodes = select_validation_episodes(manifest, int(cfg.calibrate.num_episodes))
     traces: dict[str, list[float]] = {}
+    extras: dict[str, Any] = {}
+    if cfg.calibrate.mode == "closed_loop":
+        from pact.closed_loop_calibration import closed_loop_traces
+
+        traces, extras = closed_loop_traces(cfg, policy)
+        episodes = []
+    else:
+        episodes = select_validation_episodes(read_manifest(store),
+                                              int(cfg.calibrate.num_episodes))
     for i, entry in enumerate(episodes):
         record, _ = load_episode(store / entry["file"], context=f"manifest entry {entry['file']}")
         traces[entry["file"]] = sigma_ema_trace(policy, record, cfg.controller,
@@ -146,8 +155,8 @@ def run(cfg: DictConfig) -> Path:
     calibration = Calibration(
         sigma_min=sigma_min, sigma_max=sigma_max,
         min_margin=float(cfg.calibrate.min_margin), max_margin=float(cfg.calibrate.max_margin),
-        mode="offline", traces=traces, paper=PAPER_THRESHOLDS,
-        meta={"dataset": str(store), "config_hash": digest, "commit": git_commit()},
+        mode=str(cfg.calibrate.mode), traces=traces, paper=PAPER_THRESHOLDS,
+        meta={"dataset": str(store), "config_hash": digest, "commit": git_commit(), **extras},
     )
     atomic_write_json(out_path, calibration.to_json())
     print(f"sigma_min={sigma_min:.4f} sigma_max={sigma_max:.4f} "

@@ -31,6 +31,7 @@ from pact.control.config import (
     profile_config,
 )
 from pact.control.profiles import TABLE_I
+from pact.diagnose_config import DiagnoseConfig
 from pact.errors import PactError
 from pact.mechanism_config import MechanismConfig
 from pact.model.config import ModelConfig
@@ -82,6 +83,7 @@ class ConfigSchema:
         bench: the bench stage (BenchConfig).
         mechanism: the mechanism gate (MechanismConfig).
         robot: the real-FR3 bridge of pact.deploy (RobotBridgeConfig).
+        diagnose: the offline fit diagnosis (DiagnoseConfig).
     """
 
     seed: int = 0
@@ -107,12 +109,14 @@ class ConfigSchema:
     bench: BenchConfig = field(default_factory=BenchConfig)
     mechanism: MechanismConfig = field(default_factory=MechanismConfig)
     robot: RobotBridgeConfig = field(default_factory=RobotBridgeConfig)
+    diagnose: DiagnoseConfig = field(default_factory=DiagnoseConfig)
 
 
 # The sections validate_config builds with OmegaConf; sim and human are built by sim/'s own
 # loader (sim/ imports nothing from pact or Hydra), which names the key the same way.
 TYPED_SECTIONS = ("paths", "logger", "eval", "data", "controller", "model", "trainer",
-                  "calibrate", "report", "pipeline", "bench", "mechanism", "robot")
+                  "calibrate", "report", "pipeline", "bench", "mechanism", "robot",
+                  "diagnose")
 
 
 def register_configs() -> None:

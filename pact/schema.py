@@ -279,19 +279,27 @@ class TrainerConfig:
 
 @dataclass
 class CalibrateConfig:
-    """sigma_min / sigma_max from the smoothed signal on validation episodes.
+    """sigma_min / sigma_max from the smoothed signal on validation episodes or closed-loop trials.
 
     Args:
-        num_episodes: validation episodes replayed (paper: 10).
+        mode: offline (the paper's: replay validation demonstrations) | closed_loop (the
+            policy's own harness trials at fixed medium gains; pact/closed_loop_calibration.py).
+        num_episodes: validation episodes replayed, or closed-loop trials run (paper: 10).
         min_margin: fraction subtracted from the mean of per-episode minima (paper: 0.10).
         max_margin: fraction subtracted from the mean of per-episode maxima (paper: 0.40).
+        seed_offset: closed_loop: trial i meets partner seed seed_offset + 1000 seed + i, checked
+            disjoint from the demonstrations' and the evaluation's seeds.
     """
 
+    mode: str = "offline"
     num_episodes: int = paper.CALIBRATION_EPISODES
     min_margin: float = paper.CALIBRATION_MIN_MARGIN
     max_margin: float = paper.CALIBRATION_MAX_MARGIN
+    seed_offset: int = 900_000
 
     def __post_init__(self) -> None:
+        if self.mode not in ("offline", "closed_loop"):
+            _fail("calibrate.mode", self.mode, "must be offline or closed_loop")
         _at_least("calibrate", self, 1, "num_episodes")
         for key in ("min_margin", "max_margin"):
             if not 0.0 <= getattr(self, key) < 1.0:

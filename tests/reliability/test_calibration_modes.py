@@ -1,0 +1,71 @@
+"""Closed-loop calibration (``calibrate.mode=closed_loop``) and the offline fit diagnosis.
+
+Real stages on the session's smoke store and tiny policy: the closed-loop mode runs the policy's
+own harness trials on seeds disjoint from the demonstrations' and the evaluation's, applies the
+paper's rule and records per-phase statistics; a clashing seed range is refused naming the key;
+``pact.diagnose`` writes train / validation L1 of the prior mean.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+from reliability_utils import SMOKE_STORE, run_pact
+
+pytestmark = pytest.mark.slow
+SHORT = ["+exp=proposed", "sim.episode_steps=150", "calibrate.num_episodes=2"]
+
+
+def _policy_copy(tiny_policy_dir, tmp_path):
+    target = tmp_path / "policy"
+    shutil.copytree(tiny_policy_dir, target)
+    (target / "calibration.json").unlink()
+    return target
+
+
+def test_closed_loop_calibration_runs_the_policys_own_trials(smoke_store, tiny_policy_dir,
+                                                               tmp_path):
+    policy = _policy_copy(tiny_policy_dir, tmp_path)
+    result = run_pact("calibrate", *SMOKE_STORE, *SHORT, f"paths.output_dir={smoke_store}",
+                      f"policy={policy}", "calibrate.mode=closed_loop")
+    assert result.returncode == 0, result.stderr[-3000:]
+    calibration = json.loads((policy / "calibration.json").read_text())
+    assert calibration["mode"] == "closed_loop"
+    assert len(calibration["episodes"]) == 2
+    seeds = [int(name.rsplit("_", 1)[1]) for name in calibration["episodes"]]
+    assert seeds == [900_000, 900_001]  # calibrate.seed_offset + 1000 seed + i
+    minima = [min(t) for t in calibration["traces"].values()]
+    maxima = [max(t) for t in calibration["traces"].values()]
+    # The paper's rule with the smoke preset's margins (0 / 0: a tiny policy barely varies).
+    assert calibration["min_margin"] == 0.0 and calibration["max_margin"] == 0.0
+    assert calibration["sigma_min"] == pytest.approx(sum(minima) / 2)
+    assert calibration["sigma_max"] == pytest.approx(sum(maxima) / 2)
+    phases = calibration["per_phase"]
+    assert "approach" in phases and all(v["count"] > 0 for v in phases.values())
+    assert sum(v["count"] for v in phases.values()) == sum(len(t) for t in
+                                                           calibration["traces"].values())
+
+
+def test_closed_loop_seeds_that_clash_with_the_evaluation_are_refused(smoke_store,
+                                                                      tiny_policy_dir, tmp_path):
+    policy = _policy_copy(tiny_policy_dir, tmp_path)
+    result = run_pact("calibrate", *SMOKE_STORE, *SHORT, f"paths.output_dir={smoke_store}",
+                      f"policy={policy}", "calibrate.mode=closed_loop",
+                      "calibrate.seed_offset=100000")
+    assert result.returncode == 1
+    assert "calibrate.seed_offset=100000" in result.stderr and "eval seeds" in result.stderr
+    assert not (policy / "calibration.json").exists()
+
+
+def test_diagnose_writes_train_and_validation_fit(smoke_store, tiny_policy_dir, tmp_path):
+    policy = _policy_copy(tiny_policy_dir, tmp_path)
+    result = run_pact("diagnose", *SMOKE_STORE, f"paths.output_dir={smoke_store}",
+                      f"policy={policy}", "diagnose.stride=25")
+    assert result.returncode == 0, result.stderr[-3000:]
+    report = json.loads((policy / "diagnose.json").read_text())
+    for split in ("train", "val"):
+        assert report[split]["windows"] > 0
+        assert report[split]["l1_rad@0"] > 0 and report[split]["sigma_median_rad"] > 0
+    assert "| train |" in result.stdout
