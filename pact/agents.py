@@ -110,7 +110,8 @@ class FaultInjectingAgent:
         image, torque = injector.observation(obs.get("image"), obs["external_torque"])
         usable_results = runtime.events["inference"]
         runtime.on_observation(step, image, torque,
-                               extra_delay_steps=injector.extra_delay_steps())
+                               extra_delay_steps=injector.extra_delay_steps(),
+                               joint_position=obs.get("joint_position"))
         injector.count_late(runtime.events["inference"] > usable_results)
         return runtime.joint_target(step)
 

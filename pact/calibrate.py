@@ -76,7 +76,8 @@ def sigma_ema_trace(policy, record: dict[str, np.ndarray], controller: DictConfi
     num_samples = int(settings["num_samples"])
 
     def sample_fn(image, torque):
-        return policy.sample(image, torque, num_samples=num_samples, generator=generator)
+        return policy.sample(image, torque, num_samples=num_samples, generator=generator,
+                             joint_position=runtime.observed_joint_position)
 
     gains = gain_controller_from_config({**settings, "kind": "adaptive"})
     runtime = PolicyRuntime(sample_fn, policy.denormalize, gains, *urdf_joint_limits(),

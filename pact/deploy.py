@@ -110,8 +110,9 @@ def run(cfg: DictConfig) -> Path:
     low = controller.get("low") or controller.get("fail_safe") or controller["gains"]
     robot = None
     try:
-        runtime = PolicyRuntime(lambda image, tau: policy.sample(image, tau), policy.denormalize,
-                                gains, lower, upper, config)
+        runtime = PolicyRuntime(
+            lambda image, tau: policy.sample(image, tau, runtime.observed_joint_position),
+            policy.denormalize, gains, lower, upper, config)
         robot = FrankyRobot(bridge, camera, np.asarray(cfg.sim.robot.home_q), lower, upper,
                             (np.asarray(low["k"]), np.asarray(low["d"])),
                             control_hz=float(cfg.sim.control_hz), obs_hz=float(cfg.sim.obs_hz),

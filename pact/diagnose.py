@@ -50,8 +50,10 @@ def _split_fit(policy, dataset, stride: int, scales: list[float], num_samples: i
             torque = torch.stack([b["external_torque"] for b in batch])
             action = torch.stack([b["action"] for b in batch])
             valid = ~torch.stack([b["action_is_pad"] for b in batch])
+            q = (torch.stack([b["joint_position"] for b in batch])
+                 if net.config.joint_position_token else None)
             for scale in scales:
-                context = net.encoder(image, torque, scale)  # the blur even in eval mode
+                context = net.encoder(image, torque, scale, q)  # the blur even in eval mode
                 z = net.prior_distribution(context)[0] if net.is_cvae else None
                 error = (net.decode(context, z) - action).abs() * std  # (B, K+1, d_a) rad
                 per_step = error.mean(dim=-1)
@@ -61,7 +63,7 @@ def _split_fit(policy, dataset, stride: int, scales: list[float], num_samples: i
                 rows[f"l1_first_rad@{scale:g}"] += (
                     (per_step[:, :4] * head).sum(1) / head.sum(1).clamp(min=1)).tolist()
             if net.is_cvae:
-                context = net.encoder(image, torque, 0.0)
+                context = net.encoder(image, torque, 0.0, q)
                 mu = net.prior_distribution(context)[0]
                 noise = torch.randn(mu.shape[0], num_samples, mu.shape[-1], generator=generator)
                 chunks = net.sample_chunks(context, num_samples, noise=noise)  # (B, M, K+1, d_a)

@@ -106,6 +106,7 @@ def _settings(cfg: DictConfig) -> dict[str, Any]:
         "controller": to_container(cfg.controller), "faults": to_container(cfg.eval.faults),
         "delay_by_latency": bool(cfg.eval.delay_by_latency), "calibration": None,
         "inference_latency_s": cfg.eval.inference_latency_s,
+        "phase_oracle": bool(cfg.eval.phase_oracle),
         "policy": str(cfg.policy) if scripted else None, "policy_path": None, "gains": None,
     }
     if scripted:
@@ -161,7 +162,8 @@ def eval_hash(settings: dict[str, Any]) -> str:
     return config_hash(settings["sim"], settings["human"], settings["controller"],
                        settings["faults"], settings["calibration"], settings["delay_by_latency"],
                        settings.get("inference_latency_s"),
-                       _policy_fingerprint(settings), settings["gains"], settings["policy"])
+                       _policy_fingerprint(settings), settings["gains"], settings["policy"],
+                       *(["phase_oracle"] if settings.get("phase_oracle") else []))
 
 
 def up_to_date(cfg: DictConfig) -> bool:

@@ -95,6 +95,9 @@ class EvalConfig:
             reproducible). Harness v2: 0.047 (conf/harness/v2.yaml says why).
         num_workers: parallel trial processes (0 or 1: serial); results identical to serial.
         faults: sensor-fault injection, probabilities per 30 Hz step (keys: pact/faults.py).
+        phase_oracle: privileged: the gains come from the harness's true phase (low while the
+            direction is determined, high otherwise; pact.agents.PhaseOracleGains), the targets
+            from the policy (+exp=oracle).
     """
 
     name: str = "default"
@@ -107,6 +110,7 @@ class EvalConfig:
     inference_latency_s: float | None = None
     num_workers: int = 1
     faults: dict[str, Any] = field(default_factory=dict)
+    phase_oracle: bool = False
 
     def __post_init__(self) -> None:
         _at_least("eval", self, 1, "trials_per_direction")

@@ -123,8 +123,9 @@ def policy_agent(policy, seed: int, settings: dict[str, Any], joint_lower: np.nd
     generator = torch.Generator().manual_seed(int(seed))
     num_samples = int(controller["num_samples"])
 
-    def sample_fn(image, torque):
-        return policy.sample(image, torque, num_samples=num_samples, generator=generator)
+    def sample_fn(image, torque):  # q: the step's measured q, for a policy that reads it
+        return policy.sample(image, torque, num_samples=num_samples, generator=generator,
+                             joint_position=runtime.observed_joint_position)
 
     runtime = PolicyRuntime(
         injector.wrap_sample_fn(sample_fn), policy.denormalize, gains, joint_lower, joint_upper,
@@ -140,9 +141,14 @@ def run_policy_trial(policy, spec: TrialSpec, settings: dict[str, Any]
 
     settings: sim, human (resolved mappings), save_frames, and what ``policy_agent`` reads.
     """
+    from pact.agents import PhaseOracleGains
+
+    def make_agent(env):
+        agent = policy_agent(policy, spec.seed, settings, env.joint_lower, env.joint_upper)
+        # eval.phase_oracle (privileged): the policy's targets at gains from the true phase.
+        return PhaseOracleGains(agent, env) if settings.get("phase_oracle") else agent
+
     recorder = EpisodeRecorder(frames=bool(settings["save_frames"]))
-    result, _ = harness_episode(
-        settings["sim"], settings["human"], spec,
-        lambda env: policy_agent(policy, spec.seed, settings, env.joint_lower, env.joint_upper),
-        recorder, render=True)
+    result, _ = harness_episode(settings["sim"], settings["human"], spec, make_agent, recorder,
+                                render=True)
     return result, recorder.trace_arrays()

@@ -146,6 +146,7 @@ class PolicyRuntime:
         self.events: Counter[str] = Counter()
         self.log: list[StepRecord] = []
         self.latencies_s: list[float] = []
+        self.observed_joint_position: np.ndarray | None = None
         self._ready = False
 
     # ------------------------------------------------------------------ trial lifecycle
@@ -179,9 +180,12 @@ class PolicyRuntime:
         image: np.ndarray | None,
         external_torque: np.ndarray | None,
         extra_delay_steps: int = 0,
+        joint_position: np.ndarray | None = None,
     ) -> StepRecord:
         """Take the observation of ``step``; run inference and dispatch when due.
 
+        ``joint_position`` (7,) rad is kept as ``observed_joint_position`` for a ``sample_fn``
+        whose policy reads it (model.joint_position_token); the runtime itself never uses it.
         ``extra_delay_steps`` delays this step's inference result further (fault injection).
         Returns this step's log record (also appended to ``log``).
         """
@@ -190,6 +194,7 @@ class PolicyRuntime:
         if self._last_step is not None and step <= self._last_step:
             raise ValueError(f"step {step} after step {self._last_step}: steps must increase")
         self._last_step = step
+        self.observed_joint_position = joint_position
         record = StepRecord(step)
         self.log.append(record)
 
@@ -244,7 +249,8 @@ class PolicyRuntime:
 
     def act(self, step: int, obs: Mapping[str, Any]) -> np.ndarray:
         """The episode runner's 30 Hz call: ``on_observation`` then ``joint_target``."""
-        self.on_observation(step, obs.get("image"), obs.get("external_torque"))
+        self.on_observation(step, obs.get("image"), obs.get("external_torque"),
+                            joint_position=obs.get("joint_position"))
         return self.joint_target(step)
 
     def gains(self, tick: int) -> tuple[np.ndarray, np.ndarray]:

@@ -105,6 +105,7 @@ class EpisodeDataset(Dataset):
         # Normalised low-dimensional arrays of every episode: (T, 7) each.
         self.actions: list[np.ndarray] = []
         self.torques: list[np.ndarray] = []
+        self.joint_positions: list[np.ndarray] = []
         self.frames: list[np.ndarray] | None = [] if cache_in_ram else None
         for entry in self.entries:
             path = self.episode_path(entry)
@@ -125,6 +126,8 @@ class EpisodeDataset(Dataset):
                 self._check_dims(action, torque, path)
                 self.actions.append(self.stats.normalize_action(action).astype(np.float32))
                 self.torques.append(self.stats.normalize_torque(torque).astype(np.float32))
+                self.joint_positions.append(self.stats.normalize_action(
+                    reader.array("joint_position")).astype(np.float32))
                 if self.frames is not None:
                     frames = [reader.frame(t) for t in range(reader.length)]
                     self.frames.append(np.stack([resize_image(f, self.image_size) for f in frames]))
@@ -189,6 +192,8 @@ class EpisodeDataset(Dataset):
             "external_torque": torch.from_numpy(self.torques[episode][t].copy()),
             "action": torch.from_numpy(chunk),
             "action_is_pad": torch.from_numpy(is_pad),
+            # measured q_t, z-scored like the actions (model.joint_position_token reads it)
+            "joint_position": torch.from_numpy(self.joint_positions[episode][t].copy()),
         }
 
     def __getstate__(self) -> dict[str, Any]:

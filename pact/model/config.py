@@ -91,6 +91,10 @@ class ModelConfig:
             note) | mean (also over the steps, the paper's equation; the CVAE then collapses to
             its prior, see pact/model/losses.py).
         curriculum: FACTR's curriculum (CurriculumConfig).
+        joint_position_token: add a third encoder token, an MLP of the measured joint positions
+            (z-scored with the action statistics), as ACT's qpos input. Off: the paper's policy
+            sees only the image and tau_ext (issue 15 lists the missing proprioception as a
+            likely cause of the closed-loop gap).
     """
 
     name: str = "cvae"
@@ -113,6 +117,12 @@ class ModelConfig:
     beta: float = paper.BETA
     rec_reduction: str = "sum_steps"
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
+    joint_position_token: bool = False
+
+    @property
+    def context_tokens(self) -> int:
+        """Tokens of H^E: vision, force (and joint position with ``joint_position_token``)."""
+        return 3 if self.joint_position_token else 2
 
     def __post_init__(self) -> None:
         _check_choice("kind", self.kind, MODEL_KINDS)

@@ -169,12 +169,25 @@ class Policy:
         torque = torch.from_numpy(self.stats.normalize_torque(torques).astype(np.float32))
         return image, torque.to(self.device)
 
+    def joint_position_tensor(self, joint_positions: np.ndarray | None) -> torch.Tensor | None:
+        """(N, 7) rad -> z-scored with the action statistics (model.joint_position_token), or
+        None when the policy takes no joint positions (then they are ignored)."""
+        if not self.config.joint_position_token:
+            return None
+        if joint_positions is None:
+            raise ValueError(f"this policy ({self.config.name}) takes the measured joint "
+                             "positions (model.joint_position_token): pass joint_position")
+        q = np.asarray(joint_positions, dtype=np.float64).reshape(-1, self.config.action_dim)
+        return torch.from_numpy(self.stats.normalize_action(q).astype(np.float32)).to(self.device)
+
     def sample(self, image: np.ndarray, torque: np.ndarray, num_samples: int = 10,
-               generator: torch.Generator | None = None) -> np.ndarray:
+               generator: torch.Generator | None = None,
+               joint_position: np.ndarray | None = None) -> np.ndarray:
         """One raw observation -> (M, K+1, d_a) normalised chunks sampled from the prior.
 
-        image (H, W, 3) uint8, torque (7,) N m. The encoder runs once; all M latents are decoded
-        in one batched pass. The deterministic policy returns M identical chunks.
+        image (H, W, 3) uint8, torque (7,) N m, joint_position (7,) rad (used only by a policy
+        with model.joint_position_token). The encoder runs once; all M latents are decoded in
+        one batched pass. The deterministic policy returns M identical chunks.
         """
         if num_samples < 1:
             raise ValueError(f"num_samples must be >= 1, got {num_samples}")
@@ -183,7 +196,8 @@ class Policy:
             raise ValueError(f"expected torque ({self.config.torque_dim},), got {torque.shape}")
         with torch.inference_mode():
             image_t, torque_t = self.preprocess(image[None], torque[None])
-            context = self.net.encode(image_t, torque_t)
+            context = self.net.encode(image_t, torque_t, 0.0,
+                                      self.joint_position_tensor(joint_position))
             noise = None
             if self.is_stochastic:
                 noise = torch.randn(1, num_samples, self.config.latent_dim, generator=generator)
@@ -197,12 +211,14 @@ class Policy:
 
     def predict_prior_posterior(self, images: np.ndarray, torques: np.ndarray,
                                 actions: np.ndarray, is_pad: np.ndarray | None = None,
-                                actions_normalized: bool = False, batch_size: int = 64
+                                actions_normalized: bool = False, batch_size: int = 64,
+                                joint_positions: np.ndarray | None = None
                                 ) -> dict[str, np.ndarray]:
         """Prior and posterior Gaussians for the latent-variance analysis (paper Fig. z_all).
 
         images (N, H, W, 3) uint8, torques (N, 7) N m, actions (N, K+1, d_a) joint targets in
-        rad (or already z-scored with ``actions_normalized``), is_pad (N, K+1) bool.
+        rad (or already z-scored with ``actions_normalized``), is_pad (N, K+1) bool,
+        joint_positions (N, 7) rad (model.joint_position_token only).
         Returns prior_mu, prior_logvar, posterior_mu, posterior_logvar, each (N, d_z).
         """
         if not self.is_stochastic:
@@ -224,7 +240,9 @@ class Policy:
             for start in range(0, n, batch_size):
                 window = slice(start, start + batch_size)
                 image_t, torque_t = self.preprocess(images[window], torques[window])
-                context = self.net.encode(image_t, torque_t)
+                q_t = self.joint_position_tensor(
+                    None if joint_positions is None else np.asarray(joint_positions)[window])
+                context = self.net.encode(image_t, torque_t, 0.0, q_t)
                 action_t = torch.from_numpy(actions[window].astype(np.float32)).to(self.device)
                 pad_t = torch.from_numpy(is_pad[window]).to(self.device)
                 outputs = (*self.net.prior_distribution(context),

@@ -81,7 +81,11 @@ class ObservationEncoder(nn.Module):
         self.vision_proj = nn.Sequential(nn.Linear(vit.width, config.d_model),
                                          nn.LayerNorm(config.d_model))
         self.torque_encoder = TorqueEncoder(config.torque_dim, config.d_model)
-        self.token_type = nn.Parameter(torch.randn(2, config.d_model) * 0.02)  # vision, force
+        # The same MLP form for q (model.joint_position_token): ACT's proprioception input.
+        self.joint_encoder = (TorqueEncoder(config.action_dim, config.d_model)
+                              if config.joint_position_token else None)
+        # vision, force (, joint position)
+        self.token_type = nn.Parameter(torch.randn(config.context_tokens, config.d_model) * 0.02)
         self.fusion = _encoder_stack(config.d_model, config.n_heads, config.dim_feedforward,
                                      config.dropout, config.n_encoder_layers)
 
@@ -96,10 +100,17 @@ class ObservationEncoder(nn.Module):
         return feature
 
     def forward(self, image: torch.Tensor, external_torque: torch.Tensor,
-                curriculum_scale: float = 0.0) -> torch.Tensor:
-        z_vision = self.vision_proj(self.vision_feature(image, curriculum_scale))
-        z_force = self.torque_encoder(external_torque)
-        tokens = torch.stack([z_vision, z_force], dim=1) + self.token_type  # X_t (B, 2, d)
+                curriculum_scale: float = 0.0, joint_position: torch.Tensor | None = None
+                ) -> torch.Tensor:
+        """-> H^E (B, n, d); joint_position (B, 7) z-scored, required iff the token is on."""
+        parts = [self.vision_proj(self.vision_feature(image, curriculum_scale)),
+                 self.torque_encoder(external_torque)]
+        if self.joint_encoder is not None:
+            if joint_position is None:
+                raise ValueError("model.joint_position_token: the policy needs the measured "
+                                 "joint positions (joint_position)")
+            parts.append(self.joint_encoder(joint_position))
+        tokens = torch.stack(parts, dim=1) + self.token_type  # X_t (B, n, d)
         return self.fusion(tokens)
 
 
@@ -111,7 +122,9 @@ class PosteriorNet(nn.Module):
         d = config.d_model
         self.cls = nn.Parameter(torch.randn(1, 1, d) * 0.02)
         self.action_embed = nn.Linear(config.action_dim, d)
-        self.position = nn.Parameter(torch.randn(1, 1 + 2 + config.chunk_size, d) * 0.02)
+        self.context_tokens = config.context_tokens
+        self.position = nn.Parameter(
+            torch.randn(1, 1 + self.context_tokens + config.chunk_size, d) * 0.02)
         self.encoder = _encoder_stack(d, config.posterior_heads, config.dim_feedforward,
                                       config.dropout, config.posterior_layers)
         self.to_gaussian = _gaussian_head(d, config.latent_dim, POSTERIOR_INITIAL_LOGVAR)
@@ -123,7 +136,8 @@ class PosteriorNet(nn.Module):
         tokens = torch.cat([self.cls.expand(batch, -1, -1), context, self.action_embed(action)],
                            dim=1) + self.position
         # CLS and H^E are never padding; padded action steps are hidden from attention.
-        always_valid = torch.zeros(batch, 3, dtype=torch.bool, device=is_pad.device)
+        always_valid = torch.zeros(batch, 1 + self.context_tokens, dtype=torch.bool,
+                                   device=is_pad.device)
         out = self.encoder(tokens, src_key_padding_mask=torch.cat([always_valid, is_pad], dim=1))
         mu, logvar = self.to_gaussian(out[:, 0]).chunk(2, dim=-1)
         return mu, logvar
@@ -136,7 +150,7 @@ class PriorNet(nn.Module):
         super().__init__()
         d = config.d_model
         layers: list[nn.Module] = []
-        width = 2 * d
+        width = config.context_tokens * d
         for _ in range(config.prior_layers - 1):
             layers += [nn.Linear(width, d), nn.GELU()]
             width = d
@@ -180,20 +194,23 @@ class PolicyNet(nn.Module):
             self.posterior = PosteriorNet(config)
             self.prior = PriorNet(config)
             self.latent_proj = nn.Linear(config.latent_dim, config.d_model)
-        self.decoder = ActionDecoder(config, memory_tokens=3 if config.is_cvae else 2)
+        self.decoder = ActionDecoder(config, memory_tokens=config.context_tokens
+                                     + (1 if config.is_cvae else 0))
 
     @property
     def is_cvae(self) -> bool:
         return self.config.is_cvae
 
     def encode(self, image: torch.Tensor, external_torque: torch.Tensor,
-               curriculum_scale: float = 0.0) -> torch.Tensor:
-        """image (B, 3, S, S) in [0, 1], torque (B, 7) z-scored -> H^E (B, 2, d).
+               curriculum_scale: float = 0.0, joint_position: torch.Tensor | None = None
+               ) -> torch.Tensor:
+        """image (B, 3, S, S) in [0, 1], torque (B, 7) z-scored (, joint_position (B, 7)
+        z-scored) -> H^E (B, n, d), n = config.context_tokens.
 
         The curriculum only ever corrupts in training mode: evaluation sees scale 0.
         """
         scale = curriculum_scale if self.training else 0.0
-        return self.encoder(image, external_torque, scale)
+        return self.encoder(image, external_torque, scale, joint_position)
 
     def decode(self, context: torch.Tensor, z: torch.Tensor | None = None) -> torch.Tensor:
         """H^E (B, 2, d) and z (B, d_z) (CVAE) or None (deterministic) -> (B, K+1, d_a)."""
@@ -247,7 +264,8 @@ class PolicyNet(nn.Module):
         reparameterisation eps (training resumes bit-exactly); the posterior mean is used in eval.
         ``kl_weight`` overrides beta (the KL warm-up); None means ``config.beta``.
         """
-        context = self.encode(batch["image"], batch["external_torque"], curriculum_scale)
+        context = self.encode(batch["image"], batch["external_torque"], curriculum_scale,
+                              batch.get("joint_position"))
         action, is_pad = batch["action"], batch["action_is_pad"]
         if not self.is_cvae:
             rec = masked_l1(self.decode(context), action, is_pad, self.config.rec_reduction)

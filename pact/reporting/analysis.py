@@ -60,8 +60,10 @@ def latent_variance(policy: ReportPolicy, record: dict[str, np.ndarray], name: s
     length = len(record["joint_target"])
     steps = np.arange(0, length, max(1, int(stride)))
     actions, is_pad = action_chunks(np.asarray(record["joint_target"]), steps, policy.chunk_size)
+    extra = ({"joint_positions": np.asarray(record["joint_position"])[steps]}
+             if _takes_joint_position(policy) else {})
     out = policy.predict_prior_posterior(record["image"][steps], record["external_torque"][steps],
-                                         actions, is_pad)
+                                         actions, is_pad, **extra)
     return LatentVariance(
         name=name,
         steps=steps,
@@ -69,6 +71,11 @@ def latent_variance(policy: ReportPolicy, record: dict[str, np.ndarray], name: s
         posterior_variance=np.exp(out["posterior_logvar"]),
         determination_onset=phase_onset(record["phase"], Phase.DETERMINATION),
     )
+
+
+def _takes_joint_position(policy: ReportPolicy) -> bool:
+    """A policy trained with model.joint_position_token (it then needs the measured q)."""
+    return bool(getattr(getattr(policy, "config", None), "joint_position_token", False))
 
 
 def phase_onset(phase: np.ndarray, which: Phase) -> int | None:
@@ -96,7 +103,9 @@ def sampled_chunks(policy: ReportPolicy, record: dict[str, np.ndarray], name: st
     starts = np.arange(0, length, max(1, int(every)))
     chunks = np.stack([
         policy.sample(record["image"][t], np.asarray(record["external_torque"][t]),
-                      num_samples=num_samples, generator=generator)
+                      num_samples=num_samples, generator=generator,
+                      **({"joint_position": np.asarray(record["joint_position"][t])}
+                         if _takes_joint_position(policy) else {}))
         for t in starts
     ])
     ground_truth = policy.stats.normalize_action(np.asarray(record["joint_target"], np.float64))

@@ -86,14 +86,18 @@ class RemotePolicy:
         (size,) = _HEADER.unpack(_read_exact(self._fd, _HEADER.size, deadline))
         return pickle.loads(_read_exact(self._fd, size, deadline))
 
-    def sample(self, image: np.ndarray, torque: np.ndarray) -> np.ndarray:
-        """(H, W, 3) uint8, (7,) N m -> (M, k+1, d_a) normalised chunks (PolicyUnavailable)."""
+    def sample(self, image: np.ndarray, torque: np.ndarray,
+               joint_position: np.ndarray | None = None) -> np.ndarray:
+        """(H, W, 3) uint8, (7,) N m, (7,) rad -> (M, k+1, d_a) normalised chunks
+        (PolicyUnavailable)."""
         deadline = time.monotonic() + self.timeout_s
         try:
             while self._pending:  # drop answers to requests that came too late
                 self._receive(deadline)
                 self._pending -= 1
-            _write(self.process.stdin, ("sample", np.asarray(image), np.asarray(torque)))
+            _write(self.process.stdin, ("sample", np.asarray(image), np.asarray(torque),
+                                        None if joint_position is None
+                                        else np.asarray(joint_position)))
             self._pending += 1
             answer = self._receive(deadline)
             self._pending -= 1
@@ -142,10 +146,10 @@ def main(argv: list[str]) -> None:
         header = stdin.read(_HEADER.size)
         if len(header) < _HEADER.size:
             return
-        _, image, torque = pickle.loads(stdin.read(_HEADER.unpack(header)[0]))
+        _, image, torque, joint_position = pickle.loads(stdin.read(_HEADER.unpack(header)[0]))
         try:
             answer: Any = policy.sample(image, torque, num_samples=num_samples,
-                                        generator=generator)
+                                        generator=generator, joint_position=joint_position)
         except Exception as err:  # the bridge counts it as a fault and goes on
             answer = f"{type(err).__name__}: {err}"
         _write(out, answer)

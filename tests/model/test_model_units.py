@@ -204,3 +204,33 @@ def test_model_options_compose_to_valid_configs(name):
     check_trainer_config(trainer)
     assert (trainer["lr"], trainer["weight_decay"], trainer["warmup_steps"]) == (
         paper.LR, paper.WEIGHT_DECAY, paper.WARMUP_STEPS) == (3e-4, 0.05, 250)
+
+
+# -- model.joint_position_token ----------------------------------------------------------------
+@pytest.mark.parametrize("kind", ["cvae", "deterministic"])
+def test_joint_position_token_is_a_third_context_token_the_output_depends_on(kind):
+    config = tiny_config(kind, joint_position_token=True)
+    net = PolicyNet(config).eval()
+    batch = random_batch(config, batch=3)
+    q = torch.randn(3, config.action_dim)
+    context = net.encode(batch["image"], batch["external_torque"], 0.0, q)
+    assert context.shape == (3, 3, config.d_model)  # vision, force, joint position
+    moved = net.encode(batch["image"], batch["external_torque"], 0.0, q + 1.0)
+    assert not torch.allclose(context, moved)
+    out = net.compute_loss({**batch, "joint_position": q})
+    assert torch.isfinite(out["loss"])
+    with pytest.raises(ValueError, match="joint_position_token"):
+        net.encode(batch["image"], batch["external_torque"])
+
+
+def test_joint_position_token_off_ignores_q_and_keeps_the_papers_parameters():
+    torch.manual_seed(0)
+    paper = PolicyNet(tiny_config("cvae"))
+    torch.manual_seed(0)
+    again = PolicyNet(tiny_config("cvae", joint_position_token=False))
+    for (name, a), (_, b) in zip(paper.state_dict().items(), again.state_dict().items()):
+        assert torch.equal(a, b), name  # same parameters, same initial values
+    batch = random_batch(tiny_config("cvae"), batch=2)
+    paper.eval()
+    with_q = paper.encode(batch["image"], batch["external_torque"], 0.0, torch.randn(2, 3))
+    assert torch.equal(with_q, paper.encode(batch["image"], batch["external_torque"]))

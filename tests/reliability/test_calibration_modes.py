@@ -69,3 +69,26 @@ def test_diagnose_writes_train_and_validation_fit(smoke_store, tiny_policy_dir, 
         assert report[split]["windows"] > 0
         assert report[split]["l1_rad@0"] > 0 and report[split]["sigma_median_rad"] > 0
     assert "| train |" in result.stdout
+
+
+def test_phase_oracle_eval_drives_the_policy_at_gains_from_the_true_phase(tiny_policy_dir,
+                                                                          tmp_path):
+    import numpy as np
+
+    policy = _policy_copy(tiny_policy_dir, tmp_path)
+    # Thresholds that put any spread at sigma_norm 1: the adaptive gains go to the low profile
+    # at the first inference; the oracle's are high until the partner leads (and its fixed
+    # medium controller, whose gains it replaces, is never at alpha 1 either).
+    (policy / "calibration.json").write_text(json.dumps({"sigma_min": 0.0, "sigma_max": 1e-9}))
+    runs = {}
+    for exp in ("oracle", "proposed"):
+        result = run_pact("eval", f"+exp={exp}", "preset=smoke", "logger=none",
+                          f"policy={policy}", "eval.trials_per_direction=1",
+                          "eval.directions=[right]", "eval.num_workers=1",
+                          f"paths.output_dir={tmp_path}")
+        assert result.returncode == 0, result.stderr[-3000:]
+        (run,) = (tmp_path / "runs").glob(f"*/eval_{exp}")
+        runs[exp] = np.load(run / "traces" / "trial_000.npz")
+    approach = runs["oracle"]["phase"] == 0  # before the partner leads: not ambiguous
+    assert np.all(runs["oracle"]["alpha"][approach] == 1.0)
+    assert runs["proposed"]["alpha"][approach][-1] == 0.0  # the sampled spread's gains differ

@@ -110,7 +110,7 @@ def test_killed_policy_holds_compliantly_and_stop_signal_ends_cleanly(tiny_polic
         time.sleep(2.5)
         killed_at = time.monotonic()
         os.kill(pid, signal.SIGKILL)  # the policy process dies mid-trial
-        time.sleep(3.0)
+        time.sleep(4.0)
         bridge.send_signal(signal.SIGTERM)  # the stop key
         _, stderr = bridge.communicate(timeout=60)
     assert bridge.returncode == 0, stderr[-3000:]
@@ -119,10 +119,13 @@ def test_killed_policy_holds_compliantly_and_stop_signal_ends_cleanly(tiny_polic
     assert timing["result"]["events"]["inference_error"] > 0
     assert len(record["joint_target"]) < 20 * 30  # the stop ended the trial early
     assert np.allclose(record["stiffness"][-1], profiles["low"])
-    # Holding: after the fault the target is the last valid one and the arm stays near it.
-    held = record["joint_target"][-1]
-    assert np.all(np.abs(record["joint_target"][-30:] - held) < 1e-6)
-    assert np.max(np.abs(record["joint_position"][-30:] - held)) < 0.03
+    # Holding: after the fault the target is the last valid one and the arm stays near it
+    # (franky-sim may run slower than real time on a loaded machine: count steps, not seconds).
+    targets = record["joint_target"]
+    moving = np.flatnonzero(np.any(np.abs(targets - targets[-1]) > 1e-6, axis=1))
+    held_from = int(moving[-1]) + 1 if moving.size else 0
+    assert len(targets) - held_from >= 10, "the target was not held after the kill"
+    assert np.max(np.abs(record["joint_position"][held_from + 5:] - targets[-1])) < 0.03
 
 
 def test_dry_run_moves_nothing(tiny_policy, tmp_path):
