@@ -172,6 +172,20 @@ def load_calibration(policy_path: Path) -> Calibration:
     return Calibration.from_json(read_json(path, "calibration"), path)
 
 
+def policy_thresholds(policy_path: Path, controller_kind: str) -> dict[str, float] | None:
+    """{sigma_min, sigma_max} from the policy's calibration.json; None without one, which only
+    a fixed-gain controller accepts (the adaptive one needs them: PactError)."""
+    policy_path = Path(policy_path)
+    if (policy_path / CALIBRATION_NAME).is_file():
+        calibration = load_calibration(policy_path)
+        return {"sigma_min": calibration.sigma_min, "sigma_max": calibration.sigma_max}
+    if controller_kind == "adaptive":
+        raise PactError(f"{policy_path / CALIBRATION_NAME} is missing: the adaptive controller "
+                        f"needs sigma_min / sigma_max; run python -m pact.calibrate "
+                        f"policy={policy_path}")
+    return None
+
+
 main = entry_point(run)
 
 if __name__ == "__main__":

@@ -63,13 +63,13 @@ def timing_report(step_ms: list[float], runtime_log: list, tick_late_ms: list[fl
 
 def run(cfg: DictConfig) -> Path:
     """The stage: one trial on the robot (module docstring)."""
-    from pact.calibrate import load_calibration
+    from pact.calibrate import policy_thresholds
     from pact.control.loop import run_episode
     from pact.control.recorder import EpisodeRecorder
     from pact.control.runtime import PolicyRuntime, RuntimeConfig
     from pact.control.stiffness import gain_controller_from_config
     from pact.data.episode_file import atomic_write_bytes, encode_episode
-    from pact.layout import CALIBRATION_NAME, CONFIG_NAME, resolve_policy_path
+    from pact.layout import CONFIG_NAME, resolve_policy_path
     from pact.results import TrialSpec
     from pact.robot.camera import open_camera
     from pact.robot.config import fr3_joint_limits
@@ -83,16 +83,9 @@ def run(cfg: DictConfig) -> Path:
         raise PactError(f"policy={policy_path}: no exported policy there (config.json missing)")
     controller = OmegaConf.to_container(cfg.controller, resolve=True)
     controller["safety"]["frozen_image_steps"] = bridge.frozen_image_steps  # a real camera
-    calibration = None
-    if (policy_path / CALIBRATION_NAME).is_file():
-        calibration = load_calibration(policy_path)
-    elif controller["kind"] == "adaptive":
-        raise PactError(f"{policy_path / CALIBRATION_NAME} is missing: the adaptive controller "
-                        f"needs sigma_min / sigma_max; run python -m pact.calibrate "
-                        f"policy={policy_path}")
-    gains = gain_controller_from_config(
-        controller, calibration.sigma_min if calibration else None,
-        calibration.sigma_max if calibration else None)
+    thresholds = policy_thresholds(policy_path, controller["kind"]) or {}
+    gains = gain_controller_from_config(controller, thresholds.get("sigma_min"),
+                                        thresholds.get("sigma_max"))
     lower, upper = (np.asarray(v) for v in fr3_joint_limits())
     config = RuntimeConfig.from_mapping(controller, delay_by_latency=False)
 

@@ -17,7 +17,6 @@ Writes ``diagnose.json`` beside the policy and prints a table. Deterministic (se
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
 from typing import Any
 
@@ -28,8 +27,6 @@ from pact.cli import entry_point
 from pact.errors import PactError
 from pact.layout import CONFIG_NAME, resolve_policy_path
 from pact.utils import atomic_write_json
-
-log = logging.getLogger("pact.diagnose")
 
 
 def _split_fit(policy, dataset, stride: int, scales: list[float], num_samples: int,
@@ -52,8 +49,10 @@ def _split_fit(policy, dataset, stride: int, scales: list[float], num_samples: i
             valid = ~torch.stack([b["action_is_pad"] for b in batch])
             q = (torch.stack([b["joint_position"] for b in batch])
                  if net.config.joint_position_token else None)
+            clean = None  # the scale-0 context, which the spread below reuses
             for scale in scales:
                 context = net.encoder(image, torque, scale, q)  # the blur even in eval mode
+                clean = context if scale == 0.0 else clean
                 z = net.prior_distribution(context)[0] if net.is_cvae else None
                 error = (net.decode(context, z) - action).abs() * std  # (B, K+1, d_a) rad
                 per_step = error.mean(dim=-1)
@@ -63,10 +62,9 @@ def _split_fit(policy, dataset, stride: int, scales: list[float], num_samples: i
                 rows[f"l1_first_rad@{scale:g}"] += (
                     (per_step[:, :4] * head).sum(1) / head.sum(1).clamp(min=1)).tolist()
             if net.is_cvae:
-                context = net.encoder(image, torque, 0.0, q)
-                mu = net.prior_distribution(context)[0]
-                noise = torch.randn(mu.shape[0], num_samples, mu.shape[-1], generator=generator)
-                chunks = net.sample_chunks(context, num_samples, noise=noise)  # (B, M, K+1, d_a)
+                noise = torch.randn(len(batch), num_samples, net.config.latent_dim,
+                                    generator=generator)
+                chunks = net.sample_chunks(clean, num_samples, noise=noise)  # (B, M, K+1, d_a)
                 spread = (chunks.std(dim=1, unbiased=True) * std).mean(dim=(-1, -2))
                 spreads += spread.tolist()
     out = {key: float(np.mean(values)) for key, values in rows.items()}
@@ -78,7 +76,7 @@ def _split_fit(policy, dataset, stride: int, scales: list[float], num_samples: i
 def run(cfg: DictConfig) -> Path:
     import torch
 
-    from pact.data.datamodule import EpisodeDataModule
+    from pact.data.datamodule import EpisodeDataModule, EpisodeDataset
     from pact.model import load_policy
 
     policy_path = resolve_policy_path(cfg, "cvae")
@@ -90,12 +88,12 @@ def run(cfg: DictConfig) -> Path:
     # Windows and frames as this policy was trained on them, whatever the preset says.
     datamodule.chunk_size = int(policy.config.chunk_size)
     datamodule.image_size = int(policy.config.image_size)
-    datamodule.setup(None)
+    datamodule.setup("validate")  # the validation split only: train is rebuilt unaugmented
     start_scale = float(cfg.model.curriculum.start_scale)
     scales = [0.0, start_scale] if cfg.model.curriculum.schedule != "none" else [0.0]
     stride = int(cfg.diagnose.stride)
     result = {"policy": str(policy_path), "store": str(datamodule.store_dir), "stride": stride}
-    clean_train = type(datamodule.train_set)(
+    clean_train = EpisodeDataset(
         datamodule.store_dir, "train", datamodule.chunk_size, datamodule.image_size,
         augment=None, stats=datamodule.stats, cache_in_ram=False,
         verify_checksums=datamodule.verify_checksums)

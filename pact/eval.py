@@ -31,7 +31,6 @@ from pact.cli import entry_point
 from pact.errors import PactError
 from pact.faults import PROBABILITY_KEYS
 from pact.layout import (
-    CALIBRATION_NAME,
     CONFIG_NAME,
     RESULTS_MD_NAME,
     RESULTS_NAME,
@@ -136,16 +135,9 @@ def _settings(cfg: DictConfig) -> dict[str, Any]:
     except (OSError, ValueError) as err:
         raise PactError(str(err)) from None
     settings["policy_path"] = str(policy_path)
-    from pact.calibrate import load_calibration
+    from pact.calibrate import policy_thresholds
 
-    if (policy_path / CALIBRATION_NAME).is_file():
-        calibration = load_calibration(policy_path)
-        settings["calibration"] = {"sigma_min": calibration.sigma_min,
-                                   "sigma_max": calibration.sigma_max}
-    elif cfg.controller.kind == "adaptive":
-        raise PactError(f"{policy_path / CALIBRATION_NAME} is missing: the adaptive controller "
-                        f"needs sigma_min / sigma_max; run python -m pact.calibrate "
-                        f"policy={policy_path}")
+    settings["calibration"] = policy_thresholds(policy_path, str(cfg.controller.kind))
     return settings
 
 

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from pact.agents import FaultInjectingAgent, ScriptedAgent, resolve_gains
+from pact.agents import FaultInjectingAgent, PhaseOracleGains, ScriptedAgent, resolve_gains
 from pact.control.loop import run_episode
 from pact.control.recorder import EpisodeRecorder
 from pact.results import TrialResult, TrialSpec
@@ -141,8 +141,6 @@ def run_policy_trial(policy, spec: TrialSpec, settings: dict[str, Any]
 
     settings: sim, human (resolved mappings), save_frames, and what ``policy_agent`` reads.
     """
-    from pact.agents import PhaseOracleGains
-
     def make_agent(env):
         agent = policy_agent(policy, spec.seed, settings, env.joint_lower, env.joint_upper)
         # eval.phase_oracle (privileged): the policy's targets at gains from the true phase.

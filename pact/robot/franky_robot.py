@@ -108,7 +108,6 @@ class FrankyRobot:
                 f"refusing to start: joint {j + 1} is at {q[j]:+.3f} rad, {offset[j]:.3f} rad "
                 f"from the policy's start pose {self.start_q[j]:+.3f} (robot.start_tolerance_rad"
                 f"={self.cfg.start_tolerance_rad}); move the arm to sim.robot.home_q first")
-        self.bias = np.zeros(7)
         self.bias = self._measure_bias()
         if np.max(np.abs(self.bias)) > self.cfg.max_bias_nm:
             j = int(np.argmax(np.abs(self.bias)))
@@ -128,7 +127,6 @@ class FrankyRobot:
             self.motion.set_reference(self.franky.JointReference(self._commanded))
             self.robot.move(self.motion, asynchronous=True)
         self.t0_ms = self._time_ms()
-        self.wall_start = time.monotonic()
         return self._observe()
 
     @property

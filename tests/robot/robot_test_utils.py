@@ -25,6 +25,14 @@ HOME_Q = [0.0, -0.625, 0.0, -2.35, 0.0, 3.296, 0.0]  # sim.robot.home_q
 HIGH_ALPHA_CALIBRATION = {"sigma_min": 50.0, "sigma_max": 100.0}
 
 
+def make_tiny_policy(out_dir: Path, **kwargs) -> Path:
+    """The reliability suite's random tiny policy, starting at HOME_Q (one helper for both)."""
+    sys.path.insert(0, str(ROOT / "tests" / "reliability"))
+    from reliability_utils import make_tiny_policy as make
+
+    return make(out_dir, HOME_Q, **kwargs)
+
+
 def require_franky() -> None:
     """Skip without the robot extra, unless PACT_REQUIRE_ROBOT=1 (CI) makes that a failure."""
     for module in ("franky", "franky_sim"):

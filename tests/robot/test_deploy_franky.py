@@ -22,6 +22,7 @@ from robot_test_utils import (
     HOME_Q,
     ROOT,
     deploy_command,
+    make_tiny_policy,
     outputs,
     policy_pid,
     require_franky,
@@ -35,12 +36,7 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def tiny_policy(tmp_path_factory):
     require_franky()
-    import sys
-
-    sys.path.insert(0, str(ROOT / "tests" / "reliability"))
-    from reliability_utils import make_tiny_policy
-
-    return make_tiny_policy(tmp_path_factory.mktemp("tiny") / "policy", HOME_Q,
+    return make_tiny_policy(tmp_path_factory.mktemp("tiny") / "policy",
                             calibration=HIGH_ALPHA_CALIBRATION)
 
 
@@ -58,13 +54,21 @@ def _blend(alpha: np.ndarray, profiles: dict) -> np.ndarray:
     return alpha[:, None] * profiles["high"] + (1 - alpha[:, None]) * profiles["low"]
 
 
-def test_black_camera_sends_low_and_gains_follow_alpha(tiny_policy, profiles, tmp_path):
+def _camera_fault_trial(tmp_path, policy, fault: str, after_s: float, duration_s: float):
+    """A trial whose synthetic camera turns ``fault`` after ``after_s``: (record, meta, timing),
+    checked to have run and counted the fault."""
     with sim_server():
-        done = run_deploy(tmp_path, tiny_policy, "robot.duration_s=6",
-                          "robot.camera.synthetic_fault=black",
-                          "robot.camera.synthetic_fault_after_s=3.0")
+        done = run_deploy(tmp_path, policy, f"robot.duration_s={duration_s}",
+                          f"robot.camera.synthetic_fault={fault}",
+                          f"robot.camera.synthetic_fault_after_s={after_s}")
     assert done.returncode == 0, done.stderr[-3000:]
     record, meta, timing, _ = outputs(tmp_path)
+    assert timing["result"]["events"][f"{fault}_image"] > 0
+    return record, meta, timing
+
+
+def test_black_camera_sends_low_and_gains_follow_alpha(tiny_policy, profiles, tmp_path):
+    record, meta, timing = _camera_fault_trial(tmp_path, tiny_policy, "black", 3.0, 6)
     steps = len(record["joint_target"])
     assert steps == 180 and meta["length"] == 180  # 6 s at 30 Hz: the bridge ran >= 5 s
     targets = record["joint_target"]
@@ -80,19 +84,12 @@ def test_black_camera_sends_low_and_gains_follow_alpha(tiny_policy, profiles, tm
     # it (slew: 200 ticks = 12 steps).
     assert np.allclose(record["stiffness"][:90].max(axis=0), profiles["high"])
     assert np.allclose(record["stiffness"][-1], profiles["low"])
-    assert timing["result"]["events"]["black_image"] > 0
     assert timing["inference"]["median_ms"] == pytest.approx(133.3, abs=2.0)
     assert timing["dispatch"]["median_ms"] == pytest.approx(400.0, abs=2.0)
 
 
 def test_frozen_camera_sends_low(tiny_policy, profiles, tmp_path):
-    with sim_server():
-        done = run_deploy(tmp_path, tiny_policy, "robot.duration_s=4",
-                          "robot.camera.synthetic_fault=frozen",
-                          "robot.camera.synthetic_fault_after_s=1.5")
-    assert done.returncode == 0, done.stderr[-3000:]
-    record, _, timing, _ = outputs(tmp_path)
-    assert timing["result"]["events"]["frozen_image"] > 0
+    record, _, _ = _camera_fault_trial(tmp_path, tiny_policy, "frozen", 1.5, 4)
     assert np.allclose(record["stiffness"][:45].max(axis=0), profiles["high"])
     assert np.allclose(record["stiffness"][-1], profiles["low"])
 

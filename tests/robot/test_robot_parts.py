@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import os
 import signal
-import sys
 
 import numpy as np
 import pytest
-from robot_test_utils import HOME_Q, ROOT
+from robot_test_utils import HOME_Q, make_tiny_policy
 
 
 def test_synthetic_camera_moves_then_turns_black_or_freezes():
@@ -83,12 +82,9 @@ def test_connect_refuses_without_the_heap_setting(monkeypatch):
 
 
 def test_dead_or_slow_policy_process_is_a_fault_not_a_hang(tmp_path):
-    sys.path.insert(0, str(ROOT / "tests" / "reliability"))
-    from reliability_utils import make_tiny_policy
-
     from pact.robot.policy_process import PolicyUnavailable, RemotePolicy
 
-    policy_dir = make_tiny_policy(tmp_path / "policy", HOME_Q)
+    policy_dir = make_tiny_policy(tmp_path / "policy")
     image, torque = np.full((48, 64, 3), 128, np.uint8), np.zeros(7)
     remote = RemotePolicy(policy_dir, num_samples=4, seed=0, timeout_s=5.0)
     try:
