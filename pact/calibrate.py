@@ -74,10 +74,12 @@ def sigma_ema_trace(policy, record: dict[str, np.ndarray], controller: DictConfi
     settings = to_container(controller)
     generator = torch.Generator().manual_seed(rng_seed)
     num_samples = int(settings["num_samples"])
+    prior_mean_first = settings["execute"] == "prior_mean"
 
     def sample_fn(image, torque):
         return policy.sample(image, torque, num_samples=num_samples, generator=generator,
-                             joint_position=runtime.observed_joint_position)
+                             joint_position=runtime.observed_joint_position,
+                             prior_mean_first=prior_mean_first)
 
     gains = gain_controller_from_config({**settings, "kind": "adaptive"})
     runtime = PolicyRuntime(sample_fn, policy.denormalize, gains, *urdf_joint_limits(),
@@ -96,8 +98,9 @@ def sigma_ema_trace(policy, record: dict[str, np.ndarray], controller: DictConfi
 def calibration_hash(cfg: DictConfig, policy_path: Path) -> str:
     policy_config = read_json(policy_path / CONFIG_NAME, "policy config")
     keys = ("gamma", "w_start", "w_end", "eps", "num_samples", "inference_every")
-    closed_loop = (to_container(cfg.sim), to_container(cfg.human), to_container(cfg.eval)) \
-        if cfg.calibrate.mode == "closed_loop" else None  # what decides the trials
+    closed_loop = (to_container(cfg.sim), to_container(cfg.human), to_container(cfg.eval),
+                   cfg.controller.execute) if cfg.calibrate.mode == "closed_loop" else None
+    # (closed_loop: what decides the calibration trials)
     return config_hash(policy_config, {k: cfg.controller[k] for k in keys}, cfg.calibrate,
                        cfg.data.name, cfg.seed, *([closed_loop] if closed_loop else []))
 

@@ -99,7 +99,8 @@ def run(cfg: DictConfig) -> Path:
     previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
     camera = open_camera(bridge.camera, int(cfg.sim.camera.width), int(cfg.sim.camera.height))
     policy = RemotePolicy(policy_path, int(controller["num_samples"]), int(cfg.seed),
-                          bridge.inference_timeout_s)
+                          bridge.inference_timeout_s,
+                          prior_mean_first=controller["execute"] == "prior_mean")
     low = controller.get("low") or controller.get("fail_safe") or controller["gains"]
     robot = None
     try:

@@ -104,14 +104,16 @@ def run(cfg: DictConfig) -> Path:
     if trainer.interrupted:
         raise PactError(f"training was interrupted; re-run to resume from {run_dir}/checkpoints")
 
-    export_policy(module, policy_path)
     steps = int(trainer.global_step)
-    batch = int(cfg.trainer.batch_size)
+    if not trainer.is_global_zero:  # DDP (trainer.devices=N): rank 0 alone writes the policy
+        return policy_path
+    export_policy(module, policy_path)
+    batch = int(cfg.trainer.batch_size) * trainer.world_size  # the global batch
     atomic_write_json(info_path, {
         "config_hash": digest, "commit": commit, "exp_name": cfg.exp_name,
         "model_kind": cfg.model.kind, "steps": steps, "wall_s": wall,
         "seconds_per_step": wall / max(steps, 1), "samples_per_s": steps * batch / max(wall, 1e-9),
-        "resumed_from": ckpt_path,
+        "world_size": trainer.world_size, "resumed_from": ckpt_path,
     })
     print(f"trained {steps} steps in {wall:.0f} s ({wall / max(steps, 1):.2f} s/step)")
     print(f"policy: {policy_path}")

@@ -122,10 +122,12 @@ def policy_agent(policy, seed: int, settings: dict[str, Any], joint_lower: np.nd
     injector = FaultInjector(settings["faults"], seed=seed)
     generator = torch.Generator().manual_seed(int(seed))
     num_samples = int(controller["num_samples"])
+    prior_mean_first = controller["execute"] == "prior_mean"
 
     def sample_fn(image, torque):  # q: the step's measured q, for a policy that reads it
         return policy.sample(image, torque, num_samples=num_samples, generator=generator,
-                             joint_position=runtime.observed_joint_position)
+                             joint_position=runtime.observed_joint_position,
+                             prior_mean_first=prior_mean_first)
 
     runtime = PolicyRuntime(
         injector.wrap_sample_fn(sample_fn), policy.denormalize, gains, joint_lower, joint_upper,

@@ -19,6 +19,7 @@ from pact.control.deviation import DEFAULT_EPS
 from pact.control.profiles import NUM_JOINTS, TABLE_I
 
 CONTROLLER_KINDS = ("adaptive", "fixed")
+EXECUTE_MODES = ("sample", "prior_mean")  # controller.execute: the chunk that drives the robot
 # FR3 joint torque limits (N m), J1..J7: an external torque estimate beyond them is a sensor fault.
 FR3_TORQUE_LIMITS = (87, 87, 87, 87, 12, 12, 12)
 
@@ -160,7 +161,10 @@ class ControllerConfig:
         w_start: offset weight at chunk offset kappa = 0 (paper: 0.1).
         w_end: offset weight at kappa = k (paper: 0.9).
         eps: added to the sample variance inside the square root (paper eq. 8: 1e-8).
-        num_samples: M latent samples per inference; sample 0 is the control candidate (paper: 10).
+        num_samples: M latent samples per inference; they drive the signal (paper: 10).
+        execute: which chunk drives the robot: ``sample`` (sample 0 of the M, the paper) or
+            ``prior_mean`` (decoded at z = mu_p, one extra decoder row; all M samples still drive
+            the signal; issue 15's test of execution noise). Same for a deterministic policy.
         inference_every: observation steps between inference events (paper: 4, 7.5 Hz).
         dispatch_every: steps per dispatched segment of ensembled targets (paper: 12, 400 ms).
         rates: the loop's clocks (RatesConfig).
@@ -178,6 +182,7 @@ class ControllerConfig:
     w_end: float = paper.W_END
     eps: float = DEFAULT_EPS
     num_samples: int = paper.NUM_SAMPLES
+    execute: str = "sample"
     inference_every: int = paper.INFERENCE_EVERY
     dispatch_every: int = paper.DISPATCH_EVERY
     rates: RatesConfig = field(default_factory=RatesConfig)
@@ -201,6 +206,8 @@ class ControllerConfig:
                   "and not both 0")
         if not (self.eps > 0 and math.isfinite(self.eps)):
             _fail("eps", self.eps, "must be a small positive number")
+        if self.execute not in EXECUTE_MODES:
+            _fail("execute", self.execute, f"expected one of {EXECUTE_MODES}")
         for key in ("num_samples", "inference_every", "dispatch_every"):
             if getattr(self, key) < 1:
                 _fail(key, getattr(self, key), "must be >= 1")

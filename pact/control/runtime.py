@@ -15,6 +15,8 @@ What happens inside, with the paper's defaults (all ``RuntimeConfig`` fields):
 - Inference every 4 observation steps: ``sample_fn`` gives M chunks (M, k+1, d_a) in normalised
   action space. All M go to the gain controller's ``observe`` (the action-deviation signal);
   sample 0 is the control candidate, de-normalised and stored (30 steps) in the ensembler.
+  With ``execute_prior_mean`` it gives M + 1: row 0 (the prior-mean chunk) is the candidate and
+  rows 1..M drive the signal.
 - Every 12 steps (400 ms) a 12-step segment of ensembled targets is dispatched; the targets
   served until the next dispatch come from that segment.
 - Optionally a result is applied only after its latency (``delay_by_latency``), as a real robot
@@ -317,6 +319,8 @@ class PolicyRuntime:
             self._fault("nonfinite_policy_output", record)
             return
         joint_chunk = np.asarray(self.denormalize_fn(chunks[0]), dtype=np.float64)
+        if self.config.execute_prior_mean:
+            chunks = chunks[1:]  # row 0 drives the robot; the M samples drive the signal
         if joint_chunk.ndim != 2 or joint_chunk.shape[1] != NUM_JOINTS:
             raise ValueError(
                 f"denormalize_fn must return (k+1, {NUM_JOINTS}) joint targets, got "
@@ -338,10 +342,15 @@ class PolicyRuntime:
         # A wrong shape is a wiring bug, not a sensor fault: fail loudly.
         if chunks.ndim != 3 or chunks.shape[0] < 1:
             raise ValueError(f"sample_fn must return chunks (M, k+1, d_a), got {chunks.shape}")
+        extra = int(self.config.execute_prior_mean)  # the prior-mean row
+        if extra and chunks.shape[0] < 2:
+            raise ValueError(f"execute_prior_mean: sample_fn must return the prior-mean chunk and "
+                             f"M >= 1 samples, got {chunks.shape}")
         expected = self.config.num_samples
-        if expected is not None and chunks.shape[0] != expected:
+        if expected is not None and chunks.shape[0] != expected + extra:
             raise ValueError(
-                f"sample_fn returned M={chunks.shape[0]} samples, controller.num_samples={expected}"
+                f"sample_fn returned {chunks.shape[0]} chunks, controller.num_samples={expected}"
+                + (" plus the prior-mean row" if extra else "")
             )
 
     def _apply_arrived_results(self, step: int, record: StepRecord) -> None:

@@ -32,6 +32,9 @@ class RuntimeConfig:
     ensemble_decay: float = _DEFAULT.ensemble.decay
     ensemble_max_predictions: int = _DEFAULT.ensemble.max_predictions
     num_samples: int | None = None  # expected M; None accepts any
+    # controller.execute == prior_mean: sample_fn returns M + 1 chunks, row 0 the prior-mean
+    # chunk that drives the robot and rows 1..M the samples that drive the signal
+    execute_prior_mean: bool = False
     delay_by_latency: bool = False  # apply a result floor(latency * obs_hz) steps late
     # the latency delay_by_latency applies (s), fixed so a trial is reproducible; None: measured
     inference_latency_s: float | None = None
@@ -98,6 +101,7 @@ class RuntimeConfig:
                 ensemble_decay=float(get("ensemble", "decay")),
                 ensemble_max_predictions=int(get("ensemble", "max_predictions")),
                 num_samples=int(get(None, "num_samples")),
+                execute_prior_mean=_execute_mode(get(None, "execute")) == "prior_mean",
                 delay_by_latency=bool(delay_by_latency),
                 inference_latency_s=None if inference_latency_s is None
                 else float(inference_latency_s),
@@ -110,6 +114,14 @@ class RuntimeConfig:
             )
         except (TypeError, ValueError) as error:
             raise ValueError(f"controller config: {error}") from None
+
+
+def _execute_mode(value: Any) -> str:
+    from pact.control.config import EXECUTE_MODES
+
+    if value not in EXECUTE_MODES:
+        raise ValueError(f"execute={value!r}: expected one of {EXECUTE_MODES}")
+    return str(value)
 
 
 def _optional_int(value: Any) -> int | None:

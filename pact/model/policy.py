@@ -182,12 +182,15 @@ class Policy:
 
     def sample(self, image: np.ndarray, torque: np.ndarray, num_samples: int = 10,
                generator: torch.Generator | None = None,
-               joint_position: np.ndarray | None = None) -> np.ndarray:
+               joint_position: np.ndarray | None = None,
+               prior_mean_first: bool = False) -> np.ndarray:
         """One raw observation -> (M, K+1, d_a) normalised chunks sampled from the prior.
 
         image (H, W, 3) uint8, torque (7,) N m, joint_position (7,) rad (used only by a policy
         with model.joint_position_token). The encoder runs once; all M latents are decoded in
         one batched pass. The deterministic policy returns M identical chunks.
+        ``prior_mean_first`` (controller.execute=prior_mean) prepends the chunk decoded at
+        z = mu_p -> (M + 1, K+1, d_a); the M samples use the same generator draws as without it.
         """
         if num_samples < 1:
             raise ValueError(f"num_samples must be >= 1, got {num_samples}")
@@ -199,10 +202,13 @@ class Policy:
             context = self.net.encode(image_t, torque_t, 0.0,
                                       self.joint_position_tensor(joint_position))
             noise = None
+            rows = num_samples + int(prior_mean_first)
             if self.is_stochastic:
                 noise = torch.randn(1, num_samples, self.config.latent_dim, generator=generator)
+                if prior_mean_first:  # eps = 0: z = mu_p
+                    noise = torch.cat([torch.zeros_like(noise[:, :1]), noise], dim=1)
                 noise = noise.to(self.device)
-            chunks = self.net.sample_chunks(context, num_samples, noise=noise)[0]
+            chunks = self.net.sample_chunks(context, rows, noise=noise)[0]
         return chunks.float().cpu().numpy()
 
     def denormalize(self, chunk: np.ndarray) -> np.ndarray:

@@ -62,10 +62,11 @@ class RemotePolicy:
     """The bridge's handle on a policy worker: ``sample`` (M chunks) and ``denormalize``."""
 
     def __init__(self, policy_dir: str | Path, num_samples: int, seed: int,
-                 timeout_s: float, start_timeout_s: float = 180.0) -> None:
+                 timeout_s: float, start_timeout_s: float = 180.0,
+                 prior_mean_first: bool = False) -> None:
         self.timeout_s = float(timeout_s)
         command = [sys.executable, "-m", "pact.robot.policy_process", str(policy_dir),
-                   str(int(num_samples)), str(int(seed))]
+                   str(int(num_samples)), str(int(seed)), str(int(prior_mean_first))]
         self.process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
         self._fd = self.process.stdout.fileno()
         self._pending = 0  # answers still owed for requests that timed out
@@ -129,6 +130,7 @@ def main(argv: list[str]) -> None:
     out = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
     sys.stdout = sys.stderr  # library prints must never corrupt the wire
     policy_dir, num_samples, seed = argv[0], int(argv[1]), int(argv[2])
+    prior_mean_first = len(argv) > 3 and argv[3] == "1"  # controller.execute=prior_mean
     import torch
 
     from pact.model import load_policy
@@ -149,7 +151,8 @@ def main(argv: list[str]) -> None:
         _, image, torque, joint_position = pickle.loads(stdin.read(_HEADER.unpack(header)[0]))
         try:
             answer: Any = policy.sample(image, torque, num_samples=num_samples,
-                                        generator=generator, joint_position=joint_position)
+                                        generator=generator, joint_position=joint_position,
+                                        prior_mean_first=prior_mean_first)
         except Exception as err:  # the bridge counts it as a fault and goes on
             answer = f"{type(err).__name__}: {err}"
         _write(out, answer)

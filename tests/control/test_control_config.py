@@ -131,3 +131,12 @@ def test_bad_loop_config_names_the_key(tmp_path):
     cfg = _compose(tmp_path / "again", "adaptive", ["controller.inference_every=0"])
     with pytest.raises(ValueError, match="inference_every=0"):
         RuntimeConfig.from_mapping(cfg)
+    cfg = _compose(tmp_path / "mode", "adaptive")
+    assert cfg["execute"] == "sample" and not RuntimeConfig.from_mapping(cfg).execute_prior_mean
+    cfg["execute"] = "median"
+    with pytest.raises(ValueError, match="execute='median'"):
+        RuntimeConfig.from_mapping(cfg)
+    with pytest.raises(ValueError, match="controller.execute='median'"):
+        AdaptiveControllerConfig(execute="median")
+    cfg = _compose(tmp_path / "mean", "adaptive", ["controller.execute=prior_mean"])
+    assert RuntimeConfig.from_mapping(cfg).execute_prior_mean

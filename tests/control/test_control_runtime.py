@@ -126,6 +126,23 @@ def test_all_samples_feed_the_deviation_signal():
     assert runtime.log[0].sigma_norm == pytest.approx(1.0)  # spread 0.5 per sample: very unsure
 
 
+def test_prior_mean_row_drives_the_robot_and_only_the_samples_drive_the_signal():
+    runtime, policy = make_runtime(execute_prior_mean=True, num_samples=9)  # 1 mean + 9 samples
+
+    def with_mean_row(step):  # row 0: the mean chunk, away from 9 identical samples
+        chunks = np.repeat(policy.sample0(step)[None], 10, axis=0)
+        chunks[0] += 3.0
+        return chunks
+
+    runtime.sample_fn = lambda image, torque: with_mean_row(int(torque[0]))
+    _, target, _ = run_step(runtime, 0)
+    np.testing.assert_allclose(target, denormalize(policy.sample0(0) + 3.0)[0])  # row 0 executed
+    assert runtime.gain_controller.sigma_ema == pytest.approx(0.0, abs=1e-3)  # no spread in 1..9
+    runtime.sample_fn = lambda image, torque: with_mean_row(4)[1:]  # M rows, no mean row
+    with pytest.raises(ValueError, match="plus the prior-mean row"):
+        run_step(runtime, 4)
+
+
 def test_nan_policy_output_holds_target_drops_gains_and_recovers():
     runtime, policy = make_runtime()
     policy.spread = 0.0  # samples agree: alpha_target 1 when healthy

@@ -55,6 +55,23 @@ def test_sample_shape_and_stochasticity():
     assert np.std(chunks, axis=0).mean() > 0  # prior samples differ
 
 
+def test_prior_mean_first_prepends_the_mean_chunk_and_keeps_the_sample_draws():
+    config = tiny_config("cvae")
+    policy = Policy(PolicyNet(config).eval(), fake_stats(config))
+    image, torque = raw_observation()
+    plain = policy.sample(image, torque, 5, generator=torch.Generator().manual_seed(3))
+    both = policy.sample(image, torque, 5, generator=torch.Generator().manual_seed(3),
+                         prior_mean_first=True)
+    assert both.shape == (6, config.chunk_size, config.action_dim)
+    np.testing.assert_allclose(both[1:], plain, atol=1e-6)  # the same M samples
+    with torch.inference_mode():  # row 0 is the decoder at z = mu_p
+        image_t, torque_t = policy.preprocess(image[None], torque[None])
+        context = policy.net.encode(image_t, torque_t, 0.0)
+        mean = policy.net.decode(context, policy.net.prior_distribution(context)[0])[0]
+    np.testing.assert_allclose(both[0], mean.numpy(), atol=1e-6)
+    assert not np.allclose(both[0], both[1])
+
+
 def test_deterministic_policy_returns_identical_samples():
     config = tiny_config("deterministic")
     policy = Policy(PolicyNet(config), fake_stats(config))
