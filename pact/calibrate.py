@@ -20,7 +20,7 @@ from omegaconf import DictConfig
 from pact.cli import entry_point
 from pact.control.deviation import calibrate_thresholds
 from pact.errors import PactError
-from pact.layout import CALIBRATION_NAME, CONFIG_NAME, resolve_policy_path
+from pact.layout import CALIBRATION_NAME, CONFIG_NAME, calibration_name, resolve_policy_path
 from pact.paper import SIGMA_THRESHOLDS as PAPER_THRESHOLDS
 from pact.results import Calibration
 from pact.utils import (
@@ -97,7 +97,7 @@ def sigma_ema_trace(policy, record: dict[str, np.ndarray], controller: DictConfi
 
 def calibration_hash(cfg: DictConfig, policy_path: Path) -> str:
     policy_config = read_json(policy_path / CONFIG_NAME, "policy config")
-    keys = ("gamma", "w_start", "w_end", "eps", "num_samples", "inference_every")
+    keys = ("signal", "gamma", "w_start", "w_end", "eps", "num_samples", "inference_every")
     closed_loop = (to_container(cfg.sim), to_container(cfg.human), to_container(cfg.eval),
                    cfg.controller.execute) if cfg.calibrate.mode == "closed_loop" else None
     # (closed_loop: what decides the calibration trials)
@@ -105,9 +105,19 @@ def calibration_hash(cfg: DictConfig, policy_path: Path) -> str:
                        cfg.data.name, cfg.seed, *([closed_loop] if closed_loop else []))
 
 
+def calibration_file(cfg: DictConfig) -> str:
+    """This config's thresholds file name (its controller.signal and calibrate.mode; a config
+    without them, as a report's, means the paper's pair: calibration.json)."""
+    from omegaconf import OmegaConf
+
+    return calibration_name(
+        str(OmegaConf.select(cfg, "controller.signal", default="action_deviation")),
+        str(OmegaConf.select(cfg, "calibrate.mode", default="offline")))
+
+
 def up_to_date(cfg: DictConfig) -> bool:
     policy_path = resolve_policy_path(cfg, "cvae")
-    out_path = policy_path / CALIBRATION_NAME
+    out_path = policy_path / calibration_file(cfg)
     if not (out_path.is_file() and (policy_path / CONFIG_NAME).is_file()):
         return False
     return read_json(out_path, "calibration").get("config_hash") == calibration_hash(cfg,
@@ -123,7 +133,7 @@ def run(cfg: DictConfig) -> Path:
                         f"controller={cfg.controller.name}; use +exp=proposed")
     seed_everything(int(cfg.seed))
     policy_path = resolve_policy_path(cfg, "cvae")
-    out_path = policy_path / CALIBRATION_NAME
+    out_path = policy_path / calibration_file(cfg)
     if up_to_date(cfg):
         log.info("calibration up to date: %s", out_path)
         print(f"calibration: {out_path}")
@@ -169,23 +179,26 @@ def run(cfg: DictConfig) -> Path:
     return out_path
 
 
-def load_calibration(policy_path: Path) -> Calibration:
-    """calibration.json beside a policy, checked: finite thresholds with sigma_max > sigma_min."""
-    path = Path(policy_path) / CALIBRATION_NAME
+def load_calibration(policy_path: Path, name: str = CALIBRATION_NAME) -> Calibration:
+    """A thresholds file beside a policy (calibration.json: the paper's), checked: finite
+    thresholds with sigma_max > sigma_min."""
+    path = Path(policy_path) / name
     return Calibration.from_json(read_json(path, "calibration"), path)
 
 
-def policy_thresholds(policy_path: Path, controller_kind: str) -> dict[str, float] | None:
-    """{sigma_min, sigma_max} from the policy's calibration.json; None without one, which only
-    a fixed-gain controller accepts (the adaptive one needs them: PactError)."""
-    policy_path = Path(policy_path)
-    if (policy_path / CALIBRATION_NAME).is_file():
-        calibration = load_calibration(policy_path)
+def policy_thresholds(policy_path: Path, cfg: DictConfig) -> dict[str, float] | None:
+    """{sigma_min, sigma_max} from the policy's thresholds file for this config's
+    controller.signal and calibrate.mode; None without one, which only a fixed-gain controller
+    accepts (the adaptive one needs them: PactError)."""
+    policy_path, name = Path(policy_path), calibration_file(cfg)
+    if (policy_path / name).is_file():
+        calibration = load_calibration(policy_path, name)
         return {"sigma_min": calibration.sigma_min, "sigma_max": calibration.sigma_max}
-    if controller_kind == "adaptive":
-        raise PactError(f"{policy_path / CALIBRATION_NAME} is missing: the adaptive controller "
-                        f"needs sigma_min / sigma_max; run python -m pact.calibrate "
-                        f"policy={policy_path}")
+    if cfg.controller.kind == "adaptive":
+        raise PactError(f"{policy_path / name} is missing: the adaptive controller needs "
+                        f"sigma_min / sigma_max; run python -m pact.calibrate policy={policy_path}"
+                        f" controller.signal={cfg.controller.signal} "
+                        f"calibrate.mode={cfg.calibrate.mode}")
     return None
 
 

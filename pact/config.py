@@ -34,7 +34,7 @@ from pact.control.profiles import TABLE_I
 from pact.diagnose_config import DiagnoseConfig
 from pact.errors import PactError
 from pact.mechanism_config import MechanismConfig
-from pact.model.config import ModelConfig
+from pact.model.config import EnsembleConfig, ModelConfig
 from pact.robot.config import RobotBridgeConfig
 from pact.schema import (
     LOGGER_KINDS,
@@ -84,6 +84,7 @@ class ConfigSchema:
         mechanism: the mechanism gate (MechanismConfig).
         robot: the real-FR3 bridge of pact.deploy (RobotBridgeConfig).
         diagnose: the offline fit diagnosis (DiagnoseConfig).
+        ensemble: ensemble disagreement, +exp=ensemble (EnsembleConfig).
     """
 
     seed: int = 0
@@ -110,13 +111,14 @@ class ConfigSchema:
     mechanism: MechanismConfig = field(default_factory=MechanismConfig)
     robot: RobotBridgeConfig = field(default_factory=RobotBridgeConfig)
     diagnose: DiagnoseConfig = field(default_factory=DiagnoseConfig)
+    ensemble: EnsembleConfig = field(default_factory=EnsembleConfig)
 
 
 # The sections validate_config builds with OmegaConf; sim and human are built by sim/'s own
 # loader (sim/ imports nothing from pact or Hydra), which names the key the same way.
 TYPED_SECTIONS = ("paths", "logger", "eval", "data", "controller", "model", "trainer",
                   "calibrate", "report", "pipeline", "bench", "mechanism", "robot",
-                  "diagnose")
+                  "diagnose", "ensemble")
 
 
 def register_configs() -> None:

@@ -83,7 +83,7 @@ def run(cfg: DictConfig) -> Path:
         raise PactError(f"policy={policy_path}: no exported policy there (config.json missing)")
     controller = OmegaConf.to_container(cfg.controller, resolve=True)
     controller["safety"]["frozen_image_steps"] = bridge.frozen_image_steps  # a real camera
-    thresholds = policy_thresholds(policy_path, controller["kind"]) or {}
+    thresholds = policy_thresholds(policy_path, cfg) or {}
     gains = gain_controller_from_config(controller, thresholds.get("sigma_min"),
                                         thresholds.get("sigma_max"))
     lower, upper = (np.asarray(v) for v in fr3_joint_limits())

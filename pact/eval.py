@@ -137,7 +137,7 @@ def _settings(cfg: DictConfig) -> dict[str, Any]:
     settings["policy_path"] = str(policy_path)
     from pact.calibrate import policy_thresholds
 
-    settings["calibration"] = policy_thresholds(policy_path, str(cfg.controller.kind))
+    settings["calibration"] = policy_thresholds(policy_path, cfg)
     return settings
 
 

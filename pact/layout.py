@@ -26,7 +26,16 @@ WEIGHTS_NAME = "model.safetensors"  # the exported PolicyNet state dict
 CONFIG_NAME = "config.json"  # the exported policy's model config
 TRAIN_RECORD_NAME = "train.json"  # training record beside the exported policy (config hash)
 # calibrate: policy/
-CALIBRATION_NAME = "calibration.json"
+CALIBRATION_NAME = "calibration.json"  # the paper's: action deviation, offline validation trials
+
+
+def calibration_name(signal: str = "action_deviation", mode: str = "offline") -> str:
+    """The thresholds file of one signal (controller.signal) and calibrate.mode, beside the
+    policy: the paper's pair keeps calibration.json, every other pair has its own file, so
+    Proposed with offline and with closed-loop thresholds, and the force heuristic, coexist."""
+    if (signal, mode) == ("action_deviation", "offline"):
+        return CALIBRATION_NAME
+    return f"calibration_{signal}_{mode}.json"
 # eval: <runs>/eval_<exp>/
 RESULTS_NAME = "results.json"
 RESULTS_MD_NAME = "results.md"
@@ -55,6 +64,7 @@ def trial_name(index: int) -> str:
 
 # The policy kind decides the training run: Proposed and Ablation share the CVAE.
 TRAIN_RUN_OF_MODEL_KIND = {"cvae": "train_proposed", "deterministic": "train_factr"}
+ENSEMBLE_RUN = "train_ensemble"  # +exp=ensemble: member_<i>/ (i >= 1) and the ensemble's policy/
 MODEL_KIND_OF_EXP = {"proposed": "cvae", "ablation": "cvae", "factr": "deterministic"}
 
 
@@ -135,8 +145,17 @@ def report_dir(cfg: DictConfig) -> Path:
     return Path(str(cfg.paths.report_dir)).expanduser().resolve() / run_group(cfg)
 
 
+def ensemble_enabled(cfg: DictConfig) -> bool:
+    from omegaconf import OmegaConf
+
+    return bool(OmegaConf.select(cfg, "ensemble.enabled", default=False))
+
+
 def resolve_policy_path(cfg: DictConfig, model_kind: str | None = None) -> Path:
-    """``policy=`` if given, else the preset's trained policy of this model kind."""
+    """``policy=`` if given, else the preset's trained policy of this model kind (the ensemble's
+    directory when ``ensemble.enabled``)."""
     if cfg.policy not in (None, "", "auto"):
         return Path(str(cfg.policy)).expanduser().resolve()
+    if ensemble_enabled(cfg):
+        return runs_dir(cfg) / ENSEMBLE_RUN / POLICY_DIRNAME
     return policy_dir(cfg, model_kind)

@@ -316,6 +316,7 @@ class ReportConfig:
 
     Args:
         sweep: a multirun directory to aggregate instead of the pipeline's outputs (null: none).
+        reference: the sweep's condition (+exp) every run is paired against (McNemar).
         video: render one video per condition and direction.
         video_stride: every n-th 30 Hz step goes into the video.
         video_height: video frame height (pixels).
@@ -327,6 +328,7 @@ class ReportConfig:
     """
 
     sweep: str | None = None
+    reference: str = "proposed_closed_loop"
     video: bool = True
     video_stride: int = 1
     video_height: int = 240

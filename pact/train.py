@@ -1,8 +1,9 @@
-"""``python -m pact.train +exp=proposed|factr``: train a policy and export it.
+"""``python -m pact.train +exp=proposed|factr|ensemble``: train a policy and export it.
 
 The run lives in ``runs/<preset>/train_<proposed|factr>/`` (Lightning checkpoints, logs, plots);
 the exported policy in its ``policy/`` sub-directory, which inference loads without Lightning.
-The last line printed is ``policy: <path>``.
+The last line printed is ``policy: <path>``. ``+exp=ensemble`` trains N deterministic members
+(``ensemble.members``; member 0 is the FACTR run) and writes ``train_ensemble/policy``.
 
 Resuming: ``ckpt_path=<file>`` resumes that checkpoint exactly; otherwise a run whose
 ``checkpoints/last.ckpt`` was written under the same config hash resumes from it (an interrupted
@@ -21,9 +22,13 @@ from pact.cli import entry_point
 from pact.errors import PactError
 from pact.layout import (
     CHECKPOINTS_DIRNAME,
+    ENSEMBLE_RUN,
     POLICY_DIRNAME,
     TRAIN_RECORD_NAME,
+    ensemble_enabled,
     multirun_job_dir,
+    resolve_policy_path,
+    runs_dir,
     train_dir,
 )
 from pact.loggers import lightning_logger
@@ -56,9 +61,11 @@ def _dataset_hash(cfg: DictConfig) -> str:
     return str(manifest["config_hash"])
 
 
-def up_to_date(cfg: DictConfig) -> bool:
+def up_to_date(cfg: DictConfig, run_dir: Path | None = None) -> bool:
     """The exported policy was trained under this config and dataset."""
-    info_path = run_dir_of(cfg) / POLICY_DIRNAME / TRAIN_INFO
+    if ensemble_enabled(cfg) and run_dir is None:
+        return all(up_to_date(member, directory) for member, directory in _members(cfg))
+    info_path = (run_dir or run_dir_of(cfg)) / POLICY_DIRNAME / TRAIN_INFO
     if not info_path.is_file():
         return False
     try:
@@ -68,15 +75,48 @@ def up_to_date(cfg: DictConfig) -> bool:
     return read_json(info_path, "training record").get("config_hash") == digest
 
 
-def run(cfg: DictConfig) -> Path:
+def _members(cfg: DictConfig) -> list[tuple[DictConfig, Path | None]]:
+    """+exp=ensemble: (config, run dir) of each member; member i has seed + i, member 0 is the
+    FACTR run itself (run dir None: the layout's train_factr, reused when up to date)."""
+    from omegaconf import open_dict
+
+    members = []
+    for i in range(int(cfg.ensemble.members)):
+        member = cfg.copy()
+        with open_dict(member):
+            member.seed = int(cfg.seed) + i
+            member.ensemble.enabled = False
+            member.exp_name = "factr"
+        members.append((member, None if i == 0 else
+                        runs_dir(cfg) / ENSEMBLE_RUN / f"member_{i}"))
+    return members
+
+
+def train_ensemble(cfg: DictConfig) -> Path:
+    """Train (or reuse) every member, then write the ensemble's policy directory."""
+    from pact.model.ensemble import save_ensemble
+
+    if cfg.model.kind != "deterministic":
+        raise PactError(f"ensemble.enabled needs model=deterministic members, got "
+                        f"model.kind={cfg.model.kind}")
+    members = _members(cfg)
+    paths = [run(member, run_dir) for member, run_dir in members]
+    out = save_ensemble(resolve_policy_path(cfg), paths, [int(m.seed) for m, _ in members])
+    print(f"policy: {out}")
+    return out
+
+
+def run(cfg: DictConfig, run_dir: Path | None = None) -> Path:
     import lightning.pytorch as pl
 
     from pact.data.datamodule import EpisodeDataModule
     from pact.training import build_module, build_trainer, export_policy
 
-    run_dir = run_dir_of(cfg)
+    if ensemble_enabled(cfg):
+        return train_ensemble(cfg)
+    run_dir = run_dir or run_dir_of(cfg)
     policy_path = run_dir / POLICY_DIRNAME
-    if up_to_date(cfg):
+    if up_to_date(cfg, run_dir):
         print("training up to date")
         print(f"policy: {policy_path}")
         return policy_path

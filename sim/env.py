@@ -155,7 +155,9 @@ class TransportEnv:
         box = self.world.box_state()
         along, perpendicular = self.tracker.displacement(box.position)
         details = {"human_params": self.human_params.as_dict(),
-                   "human_model": str(self.human_cfg.name)}
+                   "human_model": str(self.human_cfg.name),
+                   # s from the start to the box first at the success distance (None: never)
+                   "time_to_target_s": self.tracker.reached_at_s}
         robot = self.world.robot
         if robot.cartesian_reflex_thresholds is not None:  # which reflex stopped the robot
             details["reflex"] = self.reflex_cause

@@ -111,6 +111,7 @@ class OutcomeTracker:
         self.reference: np.ndarray | None = None  # box position at the scheduled end of the lift
         self.failure_reason: str | None = None
         self.reached = False
+        self.reached_at_s: float | None = None  # when the box first reached the distance
         self.max_along = 0.0
         self.contact_last_seen: dict[str, float | None] = {"pad": None, "palm": None}  # s
 
@@ -157,6 +158,8 @@ class OutcomeTracker:
             self.failure_reason = "wrong_direction"
             return self.failure_reason
         if along >= self.success_distance:
+            if not self.reached:
+                self.reached_at_s = float(t)
             self.reached = True
         return None
 

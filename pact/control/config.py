@@ -17,6 +17,7 @@ from typing import Any
 from pact import paper
 from pact.control.deviation import DEFAULT_EPS
 from pact.control.profiles import NUM_JOINTS, TABLE_I
+from pact.control.signals import ALPHA_MAPS, SIGNAL_KINDS
 
 CONTROLLER_KINDS = ("adaptive", "fixed")
 EXECUTE_MODES = ("sample", "prior_mean")  # controller.execute: the chunk that drives the robot
@@ -161,6 +162,14 @@ class ControllerConfig:
         w_start: offset weight at chunk offset kappa = 0 (paper: 0.1).
         w_end: offset weight at kappa = k (paper: 0.9).
         eps: added to the sample variance inside the square root (paper eq. 8: 1e-8).
+        signal: what sets alpha (pact.control.signals): ``action_deviation`` (the spread of the
+            M chunks, the paper) or ``external_torque`` (||tau_ext||, the force heuristic);
+            sigma_min / sigma_max are in that signal's units.
+        alpha_map: ``linear`` (alpha = 1 - sigma_norm, the paper) or ``hysteresis`` (compliant
+            at sigma_max, stiff again at ``hysteresis_low``).
+        hysteresis_low: the hysteresis band's lower edge in sigma_norm units (0.5: halfway
+            between the calibrated thresholds, fixed before any evaluation; sigma_min itself is
+            a zeroed force's resting floor, which a held box never returns to).
         num_samples: M latent samples per inference; they drive the signal (paper: 10).
         execute: which chunk drives the robot: ``sample`` (sample 0 of the M, the paper) or
             ``prior_mean`` (decoded at z = mu_p, one extra decoder row; all M samples still drive
@@ -181,6 +190,9 @@ class ControllerConfig:
     w_start: float = paper.W_START
     w_end: float = paper.W_END
     eps: float = DEFAULT_EPS
+    signal: str = "action_deviation"
+    alpha_map: str = "linear"
+    hysteresis_low: float = 0.5
     num_samples: int = paper.NUM_SAMPLES
     execute: str = "sample"
     inference_every: int = paper.INFERENCE_EVERY
@@ -206,6 +218,12 @@ class ControllerConfig:
                   "and not both 0")
         if not (self.eps > 0 and math.isfinite(self.eps)):
             _fail("eps", self.eps, "must be a small positive number")
+        if self.signal not in SIGNAL_KINDS:
+            _fail("signal", self.signal, f"expected one of {SIGNAL_KINDS}")
+        if self.alpha_map not in ALPHA_MAPS:
+            _fail("alpha_map", self.alpha_map, f"expected one of {ALPHA_MAPS}")
+        if not 0.0 <= self.hysteresis_low < 1.0:
+            _fail("hysteresis_low", self.hysteresis_low, "must be in [0, 1)")
         if self.execute not in EXECUTE_MODES:
             _fail("execute", self.execute, f"expected one of {EXECUTE_MODES}")
         for key in ("num_samples", "inference_every", "dispatch_every"):

@@ -2,7 +2,8 @@
 
 Pipeline, one function per equation: chunks (M, k+1, d_a) -> ``per_offset_sigma`` (k+1,) ->
 ``weighted_sigma`` (scalar sigma_W) -> ``ema_update`` (sigma_EMA) -> ``min_max_normalise``
-(sigma_norm in [0, 1]). ``ActionDeviationSignal`` holds the EMA state between inference events;
+(sigma_norm in [0, 1]). ``ActionDeviationSignal`` holds the EMA state between inference events
+(its base, ``SmoothedSignal``, is what every signal behind alpha shares: ``pact.control.signals``);
 ``calibrate_thresholds`` turns offline sigma_EMA traces into (sigma_min, sigma_max).
 
 Every chunk is in the *normalised* action space (z-scored per action dimension), as the paper says.
@@ -91,13 +92,66 @@ def check_thresholds(sigma_min: float, sigma_max: float) -> None:
         raise ValueError(f"sigma_max={sigma_max} must be greater than sigma_min={sigma_min}")
 
 
-class ActionDeviationSignal:
-    """The EMA-smoothed action-deviation signal across inference events.
+class SmoothedSignal:
+    """A scalar signal behind alpha, EMA-smoothed across inference events and min-max scaled.
 
-    The EMA starts from the first event's sigma_W (sigma_0,EMA = sigma_0,W, as the paper says).
+    Subclasses say what the raw value of one event is (``raw``): the spread of the sampled chunks
+    (``ActionDeviationSignal``, the paper) or a cheaper one (``pact.control.signals``). The EMA
+    starts from the first event's raw value (sigma_0,EMA = sigma_0,W, as the paper says).
     ``sigma_min`` / ``sigma_max`` may be None (no calibration yet, e.g. while calibrating):
-    ``update`` then still tracks ``sigma_ema`` but reports sigma_norm as NaN.
+    ``observe`` then still tracks ``sigma_ema`` but reports sigma_norm as NaN.
     """
+
+    name = "signal"
+
+    def __init__(self, sigma_min: float | None = None, sigma_max: float | None = None,
+                 gamma: float = paper.GAMMA) -> None:
+        if (sigma_min is None) != (sigma_max is None):
+            raise ValueError(
+                f"give both sigma_min and sigma_max or neither: sigma_min={sigma_min}, "
+                f"sigma_max={sigma_max}"
+            )
+        if sigma_min is not None and sigma_max is not None:
+            check_thresholds(float(sigma_min), float(sigma_max))
+        if not (0.0 < gamma <= 1.0):
+            raise ValueError(f"gamma={gamma}: the EMA smoothing factor must be in (0, 1]")
+        self.sigma_min = None if sigma_min is None else float(sigma_min)
+        self.sigma_max = None if sigma_max is None else float(sigma_max)
+        self.gamma = float(gamma)
+        self.sigma_ema = math.nan  # NaN until the first valid inference event
+        self.sigma_w = math.nan  # the latest event's raw value
+
+    def raw(self, chunks: np.ndarray, external_torque: np.ndarray | None) -> float:
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        """Forget the EMA (a new trial starts from its own first event)."""
+        self.sigma_ema = math.nan
+        self.sigma_w = math.nan
+
+    def observe(self, chunks: np.ndarray, external_torque: np.ndarray | None = None) -> float:
+        """One inference event: its chunks (M, k+1, d_a) and the torque (7,) it was inferred
+        from, both finite -> sigma_norm (NaN if uncalibrated)."""
+        value = self.raw(chunks, external_torque)
+        self.sigma_w = value
+        if math.isnan(self.sigma_ema):
+            self.sigma_ema = value  # sigma_0,EMA = sigma_0,W
+        else:
+            self.sigma_ema = ema_update(self.sigma_ema, value, self.gamma)
+        return self.sigma_norm
+
+    @property
+    def sigma_norm(self) -> float:
+        """The current normalised signal in [0, 1]; NaN before any event or without thresholds."""
+        if self.sigma_min is None or self.sigma_max is None or math.isnan(self.sigma_ema):
+            return math.nan
+        return min_max_normalise(self.sigma_ema, self.sigma_min, self.sigma_max)
+
+
+class ActionDeviationSignal(SmoothedSignal):
+    """The paper's signal: sigma_W of the M sampled chunks, EMA-smoothed (``SmoothedSignal``)."""
+
+    name = "action_deviation"
 
     def __init__(
         self,
@@ -108,51 +162,23 @@ class ActionDeviationSignal:
         w_end: float = paper.W_END,
         eps: float = DEFAULT_EPS,
     ) -> None:
-        if (sigma_min is None) != (sigma_max is None):
-            raise ValueError(
-                f"give both sigma_min and sigma_max or neither: sigma_min={sigma_min}, "
-                f"sigma_max={sigma_max}"
-            )
-        if sigma_min is not None and sigma_max is not None:
-            check_thresholds(float(sigma_min), float(sigma_max))
-        if not (0.0 < gamma <= 1.0):
-            raise ValueError(f"gamma={gamma}: the EMA smoothing factor must be in (0, 1]")
+        super().__init__(sigma_min, sigma_max, gamma)
         if not (math.isfinite(w_start) and math.isfinite(w_end)) or min(w_start, w_end) < 0:
             raise ValueError(f"w_start={w_start}, w_end={w_end}: must be finite and >= 0")
         if w_start + w_end <= 0:
             raise ValueError("w_start and w_end cannot both be 0")
         if not (eps > 0 and math.isfinite(eps)):
             raise ValueError(f"eps={eps}: must be a small positive number")
-        self.sigma_min = None if sigma_min is None else float(sigma_min)
-        self.sigma_max = None if sigma_max is None else float(sigma_max)
-        self.gamma = float(gamma)
         self.w_start = float(w_start)
         self.w_end = float(w_end)
         self.eps = float(eps)
-        self.sigma_ema = math.nan  # NaN until the first valid inference event
-        self.sigma_w = math.nan  # the latest event's weighted signal
 
-    def reset(self) -> None:
-        """Forget the EMA (a new trial starts from its own first event)."""
-        self.sigma_ema = math.nan
-        self.sigma_w = math.nan
+    def raw(self, chunks: np.ndarray, external_torque: np.ndarray | None = None) -> float:
+        return weighted_sigma(chunks, self.w_start, self.w_end, self.eps)
 
     def update(self, chunks: np.ndarray) -> float:
         """One inference event, chunks (M, k+1, d_a) finite -> sigma_norm (NaN if uncalibrated)."""
-        sigma_w = weighted_sigma(chunks, self.w_start, self.w_end, self.eps)
-        self.sigma_w = sigma_w
-        if math.isnan(self.sigma_ema):
-            self.sigma_ema = sigma_w  # sigma_0,EMA = sigma_0,W
-        else:
-            self.sigma_ema = ema_update(self.sigma_ema, sigma_w, self.gamma)
-        return self.sigma_norm
-
-    @property
-    def sigma_norm(self) -> float:
-        """The current normalised signal in [0, 1]; NaN before any event or without thresholds."""
-        if self.sigma_min is None or self.sigma_max is None or math.isnan(self.sigma_ema):
-            return math.nan
-        return min_max_normalise(self.sigma_ema, self.sigma_min, self.sigma_max)
+        return self.observe(chunks)
 
 
 def calibrate_thresholds(

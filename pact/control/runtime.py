@@ -112,6 +112,7 @@ class _InFlight:
     chunks: np.ndarray  # (M, k+1, d_a), normalised, finite
     joint_chunk: np.ndarray  # (k+1, 7), de-normalised control candidate
     late: bool
+    external_torque: np.ndarray  # (7,) the tau_ext it was inferred from (a force signal reads it)
 
 
 class PolicyRuntime:
@@ -336,7 +337,8 @@ class PolicyRuntime:
                 else self.config.inference_latency_s
             delay += math.floor(applied * self.config.obs_hz)
         late = self.config.late_after_steps is not None and delay > self.config.late_after_steps
-        self._in_flight.append(_InFlight(step, step + delay, chunks, joint_chunk, late))
+        self._in_flight.append(_InFlight(step, step + delay, chunks, joint_chunk, late,
+                                         np.asarray(external_torque, dtype=np.float64)))
 
     def _check_chunk_shape(self, chunks: np.ndarray) -> None:
         # A wrong shape is a wiring bug, not a sensor fault: fail loudly.
@@ -356,7 +358,8 @@ class PolicyRuntime:
     def _apply_arrived_results(self, step: int, record: StepRecord) -> None:
         while self._in_flight and self._in_flight[0].apply_step <= step:
             result = self._in_flight.pop(0)
-            record.sigma_norm = self.gain_controller.observe(result.chunks)
+            record.sigma_norm = self.gain_controller.observe(result.chunks,
+                                                             result.external_torque)
             self._sigma_norm = record.sigma_norm
             record.applied_from_step = result.obs_step
             self.ensembler.add(result.obs_step, result.joint_chunk)

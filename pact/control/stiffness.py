@@ -26,13 +26,14 @@ from typing import Any
 import numpy as np
 
 from pact import paper
-from pact.control.deviation import DEFAULT_EPS, ActionDeviationSignal
+from pact.control.deviation import DEFAULT_EPS, SmoothedSignal
 from pact.control.profiles import NUM_JOINTS
+from pact.control.signals import ALPHA_MAPS, HysteresisBand, make_signal
 
 
 def alpha_target_from_sigma(sigma_norm: float) -> float:
     """Blend target from the normalised signal: 1 = stiff (samples agree), 0 = compliant."""
-    return 1.0 - sigma_norm  # alpha_hat = 1 - sigma_norm
+    return 1.0 - sigma_norm  # alpha_hat = 1 - sigma_norm (controller.alpha_map=linear)
 
 
 def slew_limit(alpha_prev: float, alpha_target: float, dalpha_max: float) -> float:
@@ -74,8 +75,9 @@ def _check_ordered(low: np.ndarray, high: np.ndarray, low_name: str, high_name: 
         )
 
 
-def _is_finite(chunks: np.ndarray) -> bool:
-    return bool(np.all(np.isfinite(chunks)))
+def _is_finite(chunks: np.ndarray, external_torque: np.ndarray | None = None) -> bool:
+    return bool(np.all(np.isfinite(chunks))) and (
+        external_torque is None or bool(np.all(np.isfinite(external_torque))))
 
 
 class _SlewBlendedGains:
@@ -141,9 +143,9 @@ class _SlewBlendedGains:
 
 
 class _SignalGains(_SlewBlendedGains):
-    """Slew-blended gains that also track the action-deviation signal (``self.signal``)."""
+    """Slew-blended gains that also track a signal (``self.signal``, ``pact.control.signals``)."""
 
-    signal: ActionDeviationSignal
+    signal: SmoothedSignal
 
     @property
     def sigma_ema(self) -> float:
@@ -157,9 +159,11 @@ class _SignalGains(_SlewBlendedGains):
 class AdaptiveStiffness(_SignalGains):
     """The paper's controller: stiff when the sampled chunks agree, compliant when they diverge.
 
-    ``observe`` (one inference event, chunks (M, k+1, d_a) normalised, M >= 2):
-    sigma_W -> EMA (initialised with the first sigma_W) -> sigma_norm -> alpha_target.
-    Non-finite chunks set ``alpha_target`` to 0, return 1.0 and leave ``sigma_ema`` untouched.
+    ``observe`` (one inference event, chunks (M, k+1, d_a) normalised, M >= 2, and the tau_ext
+    (7,) it was inferred from): sigma_W -> EMA (initialised with the first sigma_W) ->
+    sigma_norm -> alpha_target. Non-finite inputs set ``alpha_target`` to 0, return 1.0 and
+    leave ``sigma_ema`` untouched. ``signal`` and ``alpha_map`` swap in another signal or map
+    (``pact.control.signals``; the defaults are the paper's).
     """
 
     def __init__(
@@ -176,6 +180,9 @@ class AdaptiveStiffness(_SignalGains):
         w_start: float = paper.W_START,
         w_end: float = paper.W_END,
         eps: float = DEFAULT_EPS,
+        signal: str = "action_deviation",
+        alpha_map: str = "linear",
+        hysteresis_low: float = 0.5,
     ) -> None:
         super().__init__(
             k_low, d_low, k_high, d_high, dalpha_max, alpha0,
@@ -183,16 +190,25 @@ class AdaptiveStiffness(_SignalGains):
         )
         if sigma_min is None or sigma_max is None:
             raise ValueError("AdaptiveStiffness needs calibrated sigma_min and sigma_max")
-        self.signal = ActionDeviationSignal(sigma_min, sigma_max, gamma, w_start, w_end, eps)
+        if alpha_map not in ALPHA_MAPS:
+            raise ValueError(f"controller.alpha_map={alpha_map!r}: expected one of {ALPHA_MAPS}")
+        self.signal = make_signal(signal, sigma_min, sigma_max, gamma, w_start, w_end, eps)
+        self.alpha_map = alpha_map
+        self._band = HysteresisBand(alpha0, hysteresis_low)
 
-    def observe(self, chunks: np.ndarray) -> float:
-        """One inference event -> sigma_norm in [0, 1] (1.0 for non-finite chunks)."""
+    def reset(self) -> None:
+        super().reset()
+        self._band.reset()
+
+    def observe(self, chunks: np.ndarray, external_torque: np.ndarray | None = None) -> float:
+        """One inference event -> sigma_norm in [0, 1] (1.0 for non-finite inputs)."""
         chunks = np.asarray(chunks, dtype=np.float64)
-        if not _is_finite(chunks):
+        if not _is_finite(chunks, external_torque):
             self.fault()
             return 1.0
-        sigma_norm = self.signal.update(chunks)
-        self.alpha_target = alpha_target_from_sigma(sigma_norm)
+        sigma_norm = self.signal.observe(chunks, external_torque)
+        self.alpha_target = (alpha_target_from_sigma(sigma_norm) if self.alpha_map == "linear"
+                             else self._band(sigma_norm))
         return sigma_norm
 
 
@@ -219,6 +235,7 @@ class FixedGains(_SignalGains):
         w_start: float = paper.W_START,
         w_end: float = paper.W_END,
         eps: float = DEFAULT_EPS,
+        signal: str = "action_deviation",
     ) -> None:
         if (k_low is None) != (d_low is None):
             raise ValueError("FixedGains: give both k_low and d_low (the fail-safe) or neither")
@@ -228,17 +245,20 @@ class FixedGains(_SignalGains):
             K, D, dalpha_max, alpha0=1.0,
             names=("k_low", "d_low", "K", "D"),
         )
-        self.signal = ActionDeviationSignal(sigma_min, sigma_max, gamma, w_start, w_end, eps)
+        self.signal = make_signal(signal, sigma_min, sigma_max, gamma, w_start, w_end, eps)
 
-    def observe(self, chunks: np.ndarray) -> float:
+    def observe(self, chunks: np.ndarray, external_torque: np.ndarray | None = None) -> float:
         """One inference event -> sigma_norm for logging (NaN if it cannot be computed)."""
         chunks = np.asarray(chunks, dtype=np.float64)
-        if not _is_finite(chunks):
+        if not _is_finite(chunks, external_torque):
             self.fault()
             return 1.0
         self.alpha_target = 1.0  # valid output: back to (K, D), by the slew limiter
-        if chunks.ndim == 3 and chunks.shape[0] >= 2:
-            return self.signal.update(chunks)
+        if self.signal.name == "external_torque":  # logged (and calibrated) from the force
+            return math.nan if external_torque is None else self.signal.observe(chunks,
+                                                                                external_torque)
+        if chunks.ndim == 3 and chunks.shape[0] >= 2:  # a spread needs M >= 2
+            return self.signal.observe(chunks)
         return math.nan
 
 
@@ -299,6 +319,7 @@ def gain_controller_from_config(
     """
     kind = cfg.get("kind")
     common = {key: _number(cfg, key) for key in _COMMON_KEYS}
+    common["signal"] = str(cfg.get("signal", "action_deviation"))
     s_min = sigma_min if sigma_min is not None else cfg.get("sigma_min")
     s_max = sigma_max if sigma_max is not None else cfg.get("sigma_max")
     if kind == "adaptive":
@@ -308,7 +329,8 @@ def gain_controller_from_config(
             raise ValueError("controller.sigma_min / sigma_max: missing (adaptive needs both)")
         return AdaptiveStiffness(
             k_low, d_low, k_high, d_high, float(s_min), float(s_max),
-            alpha0=_number(cfg, "alpha0"), **common,
+            alpha0=_number(cfg, "alpha0"), alpha_map=str(cfg.get("alpha_map", "linear")),
+            hysteresis_low=float(cfg.get("hysteresis_low", 0.5)), **common,
         )
     if kind == "fixed":
         k_fixed, d_fixed = _section(cfg, "gains")

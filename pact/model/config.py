@@ -198,3 +198,22 @@ def _build(cls: type, data: dict[str, Any], source: str) -> Any:
 def _check_choice(key: str, value: str, choices: tuple[str, ...]) -> None:
     if value not in choices:
         raise ValueError(f"model.{key}={value!r}: expected one of {choices}")
+
+
+@dataclass
+class EnsembleConfig:
+    """Ensemble disagreement (issue 17, ``+exp=ensemble``; pact.model.ensemble).
+
+    Args:
+        enabled: the condition's policy is an ensemble of deterministic members (set by
+            +exp=ensemble): train builds ``train_ensemble/policy``, eval and calibrate load it.
+        members: N; member i is trained with seed + i, member 0 is the FACTR policy itself
+            (train_factr, reused when up to date). controller.num_samples must equal N.
+    """
+
+    enabled: bool = False
+    members: int = 3
+
+    def __post_init__(self) -> None:
+        if self.members < 2:
+            raise ValueError(f"ensemble.members={self.members}: an ensemble needs >= 2")

@@ -5,6 +5,8 @@ An exported policy is a directory with three files:
     model.safetensors   the PolicyNet state dict (tensors only: never an arbitrary pickle)
     config.json         {"format_version": 1, "model": <ModelConfig as a dict>}
     stats.json          the NormStats the policy was trained with
+
+An ensemble directory (``pact.model.ensemble``) has only config.json, naming its members.
 """
 
 from __future__ import annotations
@@ -79,6 +81,10 @@ def load_policy(path: str | Path, device: str | torch.device = "cpu") -> Policy:
         raise FileNotFoundError(f"{path}: exported policy directory not found")
     config_path = path / CONFIG_FILE
     raw = load_json(config_path, "policy config")
+    if isinstance(raw, dict) and "ensemble" in raw:  # N members, no weights of its own
+        from pact.model.ensemble import load_ensemble
+
+        return load_ensemble(path, device)
     valid = isinstance(raw, dict) and "model" in raw
     if not valid or raw.get("format_version") != FORMAT_VERSION:
         raise ValueError(f"{config_path}: expected format_version {FORMAT_VERSION} and a 'model' "

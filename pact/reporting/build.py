@@ -146,7 +146,9 @@ def _load_mechanism(cfg: DictConfig, state: ReportState) -> dict[str, Any] | Non
 
 
 def _load_calibration(cfg: DictConfig, state: ReportState) -> Calibration | None:
-    path = layout.policy_dir(cfg, "cvae") / layout.CALIBRATION_NAME
+    from pact.calibrate import calibration_file
+
+    path = layout.policy_dir(cfg, "cvae") / calibration_file(cfg)
     if not path.is_file():
         state.missing.append(f"calibration: {path} (run `python -m pact.calibrate`)")
         return None

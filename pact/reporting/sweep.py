@@ -15,15 +15,16 @@ from typing import Any
 
 import numpy as np
 import yaml
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from pact.errors import PactError
 from pact.layout import RESULTS_NAME, SWEEP_JSON_NAME, SWEEP_MD_NAME
-from pact.reporting import tables
+from pact.reporting import comparison, tables
 from pact.reporting.figures import plt, save_figure
 from pact.reporting.inputs import EvalRun, load_results
 from pact.reporting.markdown import render_table
 from pact.reporting.stats import format_interval, wilson_interval
+from pact.schema import ReportConfig
 from pact.utils import atomic_write_json, atomic_write_text, git_commit
 
 
@@ -121,17 +122,29 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
     swept, fixed = swept_keys(done)
     directions = tables.ordered_directions([r.summary for r in done])
 
+    reference = str(OmegaConf.select(cfg, "report.reference", default=ReportConfig.reference)
+                    or "")
+    tests = comparison.paired_tests(done, swept, reference) if reference else {}
     columns = ["Run", *swept, *(d.capitalize() for d in directions), "Avg. rate", "Wilson 95 %",
-               "mean peak abs(tau_ext) (N m)"]
+               "mean peak abs(tau_ext) (N m)", "median time to target (s)", "failures"]
+    if tests:
+        columns.append(f"vs {reference}: only this / only it, McNemar p")
     rows = []
     for r in done:
         s = r.summary
+        time_to_target = comparison.median_time_to_target(r)
         rows.append([r.name, *(str(r.overrides.get(k, "-")) for k in swept),
                      *(s.by_direction[d].fraction() if d in s.by_direction else "-"
                        for d in directions),
                      f"{s.total.rate:.2f}", format_interval(s.total.wilson95),
-                     "n/a" if s.mean_peak_torque is None else f"{s.mean_peak_torque:.2f}"])
+                     "n/a" if s.mean_peak_torque is None else f"{s.mean_peak_torque:.2f}",
+                     "n/a" if time_to_target is None else f"{time_to_target:.2f}",
+                     comparison.failure_text(dict(s.failure_reasons)),
+                     *([comparison.paired_text(tests.get(r.name))] if tests else [])])
     plot_path = plot_sweep(done, swept, out_dir / "sweep.png")
+    others = [k for k in swept if k != comparison.CONDITION_KEY]
+    grouped = (comparison.plot_grouped(done, others[0], out_dir / "sweep_by_condition.png")
+               if comparison.CONDITION_KEY in swept and len(others) == 1 else None)
 
     text = [f"# Sweep report: `{sweep_dir}`", "",
             f"{len(done)} of {len(runs)} jobs have results.", ""]
@@ -144,6 +157,11 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
              "Each plot point pools every run with that value of the key (marginal over the "
              "other swept keys); error bars are Wilson 95 % intervals.", "",
              f"![success and peak torque against each swept key]({plot_path.name})", "",
+             *([f"![success against {others[0]}, per condition]({grouped.name})", ""]
+               if grouped else []),
+             *([f"Paired tests: each run against the `{reference}` run with the same "
+                f"{', '.join(others) or 'settings'}, trial for trial by partner seed (exact "
+                "McNemar on the discordant pairs).", ""] if tests else []),
              f"commit `{git_commit()}`", ""]
     report_path = out_dir / SWEEP_MD_NAME
     atomic_write_text(report_path, "\n".join(text))
@@ -151,10 +169,14 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
         "sweep_dir": str(sweep_dir),
         "swept_keys": swept,
         "fixed": fixed,
+        "reference": reference or None,
         "runs": [{"name": r.name, "overrides": r.overrides,
                   "successes": r.summary.total.successes, "trials": r.summary.total.trials,
                   "rate": r.summary.total.rate, "wilson95": list(r.summary.total.wilson95),
                   "mean_peak_abs_external_torque": r.summary.mean_peak_torque,
+                  "median_time_to_target_s": comparison.median_time_to_target(r),
+                  "failure_reasons": dict(r.summary.failure_reasons),
+                  "paired_vs_reference": tests.get(r.name),
                   "config_hash": r.run.data.get("config_hash"), "commit": r.run.data.get("commit")}
                  for r in done],
         "failed": failed,
@@ -211,8 +233,6 @@ def _log_sweep(cfg: DictConfig, name: str, columns: list[str], rows: list[list[s
                plot_path: Path) -> None:
     if "logger" not in cfg:
         return
-    from omegaconf import OmegaConf
-
     from pact.loggers import StageLogger
 
     save_dir = Path(str(OmegaConf.select(cfg, "logger.dir", default=plot_path.parent)))

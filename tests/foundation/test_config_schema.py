@@ -205,10 +205,11 @@ def test_table_two_matches_its_printed_averages() -> None:
 
 def test_controller_yaml_files_only_select() -> None:
     """The numbers live in the dataclasses: a controller option names its schema, profiles,
-    name and kind, and nothing else."""
+    name, kind and the signal it listens to (choices, never a number), and nothing else."""
     for path in sorted((ROOT / "conf" / "controller").glob("*.yaml")):
         keys = set(yaml.safe_load(path.read_text()))
-        assert keys <= {"defaults", "name", "kind"}, f"{path.name} sets {keys}"
+        assert keys <= {"defaults", "name", "kind", "signal", "alpha_map"}, \
+            f"{path.name} sets {keys}"
     assert not (ROOT / "conf" / "controller" / "profile").exists()
 
 

@@ -50,3 +50,30 @@ def test_composed_config_trains_two_steps_and_exports(tmp_path, monkeypatch, exp
     policy = load_policy(policy_dir)
     assert policy.is_stochastic == (exp == "proposed")
     assert train.up_to_date(cfg)  # a second run would skip: the stage's hash is recorded
+
+
+def test_ensemble_trains_its_members_and_member_zero_is_the_factr_run(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(DATA_TESTS))  # fake_trial
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    sys.modules.pop("fake_trial", None)
+    from omegaconf import open_dict
+
+    from pact import collect, train
+    from pact.model import load_policy
+    from pact.model.ensemble import EnsemblePolicy
+
+    cfg = _compose(tmp_path, "ensemble")
+    with open_dict(cfg):
+        cfg.ensemble.members = 2
+    assert cfg.controller.num_samples == 2  # the exp ties M to N
+    collect.run(cfg)
+    out = train.run(cfg)
+    ensemble = load_policy(out)
+    assert isinstance(ensemble, EnsemblePolicy) and len(ensemble.members) == 2
+    spec = json.loads((Path(out) / "config.json").read_text())["ensemble"]
+    assert spec["seeds"] == [int(cfg.seed), int(cfg.seed) + 1]
+    runs = Path(out).parents[1]
+    assert (Path(out) / spec["members"][0]).resolve() == runs / "train_factr" / "policy"
+    assert (Path(out) / spec["members"][1]).resolve() == (
+        runs / "train_ensemble" / "member_1" / "policy")
+    assert train.up_to_date(cfg)  # every member recorded its hash: a rerun trains nothing

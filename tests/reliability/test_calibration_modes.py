@@ -16,6 +16,7 @@ from reliability_utils import SMOKE_STORE, run_pact
 
 pytestmark = pytest.mark.slow
 SHORT = ["+exp=proposed", "sim.episode_steps=150", "calibrate.num_episodes=2"]
+CLOSED_LOOP_FILE = "calibration_action_deviation_closed_loop.json"  # beside the paper's file
 
 
 def _policy_copy(tiny_policy_dir, tmp_path):
@@ -31,7 +32,8 @@ def test_closed_loop_calibration_runs_the_policys_own_trials(smoke_store, tiny_p
     result = run_pact("calibrate", *SMOKE_STORE, *SHORT, f"paths.output_dir={smoke_store}",
                       f"policy={policy}", "calibrate.mode=closed_loop")
     assert result.returncode == 0, result.stderr[-3000:]
-    calibration = json.loads((policy / "calibration.json").read_text())
+    assert not (policy / "calibration.json").exists()  # the paper's offline file: not this one
+    calibration = json.loads((policy / CLOSED_LOOP_FILE).read_text())
     assert calibration["mode"] == "closed_loop"
     assert len(calibration["episodes"]) == 2
     seeds = [int(name.rsplit("_", 1)[1]) for name in calibration["episodes"]]
@@ -48,6 +50,37 @@ def test_closed_loop_calibration_runs_the_policys_own_trials(smoke_store, tiny_p
                                                            calibration["traces"].values())
 
 
+def test_force_heuristic_calibrates_its_own_signal_on_the_same_seeds_and_evaluates(
+        smoke_store, tiny_policy_dir, tmp_path):
+    import numpy as np
+
+    target = tmp_path / "policy"
+    shutil.copytree(tiny_policy_dir, target)  # keeps the paper's calibration.json
+    paper_file = (target / "calibration.json").read_text()
+    force = ["+exp=force", "sim.episode_steps=150", "calibrate.num_episodes=2",
+             "calibrate.mode=closed_loop", f"policy={target}"]
+    result = run_pact("calibrate", *SMOKE_STORE, *force, f"paths.output_dir={smoke_store}")
+    assert result.returncode == 0, result.stderr[-3000:]
+    calibration = json.loads((target / "calibration_external_torque_closed_loop.json").read_text())
+    assert (target / "calibration.json").read_text() == paper_file  # its own file
+    seeds = [int(name.rsplit("_", 1)[1]) for name in calibration["episodes"]]
+    assert seeds == [900_000, 900_001]  # the seeds Proposed's closed-loop calibration uses
+    # The traces are the smoothed ||tau_ext|| in N m: zeroed at the start (the first event, the
+    # EMA's start, is the minimum), rising once the box is held.
+    assert calibration["sigma_min"] == pytest.approx(0.0, abs=0.05)
+    assert calibration["sigma_max"] > 0.3
+    result = run_pact("eval", *force, "preset=smoke", "logger=none", "eval.num_workers=1",
+                      "eval.trials_per_direction=1", "eval.directions=[right]",
+                      "sim.episode_steps=150", f"paths.output_dir={tmp_path}")
+    assert result.returncode == 0, result.stderr[-3000:]
+    (run,) = (tmp_path / "runs").glob("*/eval_force")
+    results = json.loads((run / "results.json").read_text())
+    assert results["calibration"]["sigma_max"] == pytest.approx(calibration["sigma_max"])
+    trace = np.load(run / "traces" / "trial_000.npz")
+    alpha = trace["alpha"]
+    assert np.abs(np.diff(alpha)).max() <= 17 * 0.005 + 1e-9  # <= 17 ticks a step, slew-limited
+
+
 def test_closed_loop_seeds_that_clash_with_the_evaluation_are_refused(smoke_store,
                                                                       tiny_policy_dir, tmp_path):
     policy = _policy_copy(tiny_policy_dir, tmp_path)
@@ -56,7 +89,7 @@ def test_closed_loop_seeds_that_clash_with_the_evaluation_are_refused(smoke_stor
                       "calibrate.seed_offset=100000")
     assert result.returncode == 1
     assert "calibrate.seed_offset=100000" in result.stderr and "eval seeds" in result.stderr
-    assert not (policy / "calibration.json").exists()
+    assert not (policy / CLOSED_LOOP_FILE).exists()
 
 
 def test_diagnose_writes_train_and_validation_fit(smoke_store, tiny_policy_dir, tmp_path):

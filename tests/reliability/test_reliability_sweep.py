@@ -81,3 +81,44 @@ def test_fault_setting_sweep_of_a_learned_policy(tiny_policy_dir: Path, tmp_path
     assert injected["default"] == 0 < injected["faults_light"] < injected["faults_heavy"]
     aggregated = report(multirun_dir(tmp_path), tmp_path)
     assert aggregated["swept_keys"] == ["eval"]
+
+
+def test_signal_comparison_multirun_over_partner_populations(tiny_policy_dir: Path,
+                                                             tmp_path: Path):
+    """Issue 17's shape at smoke size: conditions x v2 populations in one multirun, every run
+    paired against the reference condition of its own population."""
+    import shutil
+
+    policy = tmp_path / "policy"
+    shutil.copytree(tiny_policy_dir, policy)
+    (policy / "calibration_external_torque_closed_loop.json").write_text(json.dumps(
+        {"sigma_min": 0.5, "sigma_max": 3.0, "mode": "closed_loop"}))
+    result = run_pact(
+        "eval", "-m", "+exp=proposed,force", "human=v2,v2_hesitant", "preset=smoke",
+        f"policy={policy}", "eval.trials_per_direction=1", "eval.directions=[right,left]",
+        "eval.num_workers=1", "eval.render=false", "logger=none", *FAST_SIM,
+        "sim.episode_steps=150", f"paths.output_dir={tmp_path}", timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    sweep = multirun_dir(tmp_path)
+    jobs = job_results(sweep)
+    cells = {(c["exp_name"], r["human_model"]) for r, c in jobs.values()}
+    assert cells == {(e, h) for e in ("proposed", "force") for h in ("v2", "v2_hesitant")}
+    for results, config in jobs.values():
+        signal = "external_torque" if config["exp_name"] == "force" else "action_deviation"
+        assert results["controller"]["signal"] == signal
+        if signal == "external_torque":  # its own thresholds, not the CVAE's
+            assert results["calibration"] == {"sigma_min": 0.5, "sigma_max": 3.0}
+        assert config["human"]["distributions"]["pause_s"] == (
+            [2.0, 3.0] if results["human_model"] == "v2_hesitant" else [1.0, 3.0])
+    result = run_pact("report", f"sweep={sweep}", "logger=none", "report.reference=proposed",
+                      f"paths.output_dir={tmp_path}")
+    assert result.returncode == 0, result.stderr[-3000:]
+    out = tmp_path / "report" / f"sweep_{sweep.name}"
+    aggregated = json.loads((out / "sweep.json").read_text())
+    assert aggregated["swept_keys"] == ["exp", "human"] and aggregated["reference"] == "proposed"
+    paired = {r["name"]: r["paired_vs_reference"] for r in aggregated["runs"]}
+    for name, test in paired.items():
+        if "force" in name:  # paired with proposed of the same population, seed for seed
+            assert test["pairs"] == 2 and "proposed" in test["reference"]
+            assert ("hesitant" in test["reference"]) == ("hesitant" in name)
+    assert (out / "sweep_by_condition.png").is_file()

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Issue 17: does the sampling spread beat cheaper signals? One command, after the quickstart (the
+# preset's trained CVAE and FACTR policies): train the ensemble's other members, calibrate every
+# adaptive signal by the same closed-loop procedure on the same seeds, evaluate every condition
+# on every partner population in one Hydra multirun, and aggregate it (sweep.md, sweep.json, a
+# plot of success against partner population) under <output_dir>/report/sweep_signals/.
+#
+#   jobs/signals.sh                                  # small preset, 15 trials per direction
+#   jobs/signals.sh eval.trials_per_direction=5      # extra arguments: Hydra overrides for all
+#
+# Each stage skips what is already up to date (config hashes), so an interrupted run resumes.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash jobs/setup.sh
+export WANDB_MODE="${WANDB_MODE:-offline}" MPLBACKEND=Agg
+PY=.venv/bin/python
+CONDITIONS="${CONDITIONS:-proposed,proposed_closed_loop,ablation,factr,fixed_low,fixed_high,force,ensemble,oracle}"
+POPULATIONS="${POPULATIONS:-v2,v2_gentle,v2_firm,v2_quick,v2_hesitant}"
+SWEEP_DIR='${paths.output_dir}/multirun/signals'  # resolved by Hydra in both commands
+common=(preset=small eval.trials_per_direction=15 "$@")
+
+$PY -m pact.train +exp=ensemble "${common[@]}"
+for exp in proposed proposed_closed_loop force ensemble; do  # each signal's own thresholds
+  $PY -m pact.calibrate +exp=$exp "${common[@]}"
+done
+$PY -m pact.eval -m "+exp=$CONDITIONS" "human=$POPULATIONS" "${common[@]}" \
+  "hydra.sweep.dir=$SWEEP_DIR" hydra.sweep.subdir='${hydra.job.num}_${hydra.job.override_dirname}'
+$PY -m pact.report "sweep=$SWEEP_DIR" report.reference=proposed_closed_loop "${common[@]}"

@@ -1,0 +1,90 @@
+"""A sweep's runs against one reference condition (issue 17): paired McNemar, failures, timing.
+
+A run is paired with the reference run (``exp`` = ``report.reference``) whose other swept keys
+have the same values (the same partner population, say), trial for trial by partner seed. The
+grouped plot draws success against one swept key (the partner population) with one line per
+condition, Wilson 95 % bars.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pact.reporting.figures import plt, save_figure
+from pact.reporting.stats import wilson_interval
+from pact.results import mcnemar_exact, paired_discordance
+
+CONDITION_KEY = "exp"  # the swept key naming the condition (+exp=...)
+
+
+def _group_key(run, swept: list[str]) -> tuple:
+    return tuple((k, repr(run.overrides.get(k))) for k in swept if k != CONDITION_KEY)
+
+
+def paired_tests(runs: list, swept: list[str], reference: str) -> dict[str, dict[str, Any]]:
+    """{run name: {reference run, only_reference, only_this, pairs, p}} for every run that has a
+    reference partner (the reference runs themselves are left out)."""
+    references = {_group_key(r, swept): r for r in runs
+                  if r.overrides.get(CONDITION_KEY) == reference}
+    tests = {}
+    for run in runs:
+        ref = references.get(_group_key(run, swept))
+        if ref is None or ref is run:
+            continue
+        only_ref, only_run, pairs = paired_discordance(ref.run.trials, run.run.trials)
+        tests[run.name] = {"reference": ref.name, "only_reference": only_ref,
+                           "only_this": only_run, "pairs": pairs,
+                           "p": mcnemar_exact(only_ref, only_run)}
+    return tests
+
+
+def paired_text(test: dict[str, Any] | None) -> str:
+    if test is None:
+        return "-"
+    return f"{test['only_this']} / {test['only_reference']}, p = {test['p']:.3g}"
+
+
+def failure_text(reasons: dict[str, int]) -> str:
+    return ", ".join(f"{k} {v}" for k, v in sorted(reasons.items(), key=lambda kv: -kv[1])) or "-"
+
+
+def median_time_to_target(run) -> float | None:
+    """Median over successful trials of the time the box first reached the distance (s)."""
+    times = [t.details.get("time_to_target_s") for t in run.run.trials if t.success]
+    times = [float(x) for x in times if x is not None]
+    return float(np.median(times)) if times else None
+
+
+def plot_grouped(runs: list, x_key: str, path: Path) -> Path:
+    """Success against ``x_key`` (the partner population), one line per condition."""
+    lines: dict[str, dict[Any, list]] = defaultdict(lambda: defaultdict(list))
+    for run in runs:
+        lines[str(run.overrides.get(CONDITION_KEY, run.name))][
+            str(run.overrides.get(x_key))].append(run)
+    xs = list(dict.fromkeys(str(r.overrides.get(x_key)) for r in runs))
+    fig, ax = plt.subplots(figsize=(1.6 * len(xs) + 5, 4.5), layout="constrained")
+    width = 0.6 / max(len(lines), 1)
+    for i, (condition, by_x) in enumerate(lines.items()):
+        rate, low, high, pos = [], [], [], []
+        for j, x in enumerate(xs):
+            if x not in by_x:
+                continue
+            successes = sum(r.summary.total.successes for r in by_x[x])
+            trials = sum(r.summary.total.trials for r in by_x[x])
+            lo, hi = wilson_interval(successes, trials)
+            rate.append(successes / trials)
+            low.append(successes / trials - lo)
+            high.append(hi - successes / trials)
+            pos.append(j - 0.3 + width * (i + 0.5))
+        ax.errorbar(pos, rate, yerr=[low, high], fmt="o-", capsize=3, label=condition)
+    ax.set_xticks(range(len(xs)), xs)
+    ax.set_xlabel(x_key)
+    ax.set_ylabel("success rate (Wilson 95 %)")
+    ax.set_ylim(-0.05, 1.05)
+    ax.legend(fontsize=8, ncol=2)
+    ax.set_title(f"success against {x_key}, per condition")
+    return save_figure(fig, path)
