@@ -6,5 +6,7 @@ defaults:
   - override /model: cvae
   - override /controller: force_threshold
 exp_name: force
+controller:
+  num_samples: 1  # the heuristic needs no spread: one sample to execute, the cheapest signal
 calibrate:
   mode: closed_loop  # the same procedure and seeds as proposed_closed_loop

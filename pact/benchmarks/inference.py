@@ -7,6 +7,9 @@ deterministic FACTR policy of the same size decodes once. The encoder and the M-
 pass are also timed alone, since their ratio bounds what batching can save:
 
     batched / sequential = (E + M D) / (M (E + D))       E: encoder, D: decoder per latent
+
+Issue 17's signals are timed whole, per inference: the spread of M samples (Proposed), one
+sample plus ||tau_ext|| (the force heuristic), N deterministic members plus their spread.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from pact import paper
+from pact.control.deviation import weighted_sigma
 from pact.benchmarks.sizes import describe, model_config, random_policy
 from pact.benchmarks.timing import set_threads, summarise, time_calls
 
@@ -29,7 +33,7 @@ def _observation(camera: tuple[int, int], seed: int = 0) -> tuple[np.ndarray, np
 
 
 def _time_device(model: dict[str, Any], camera: tuple[int, int], device: str, repeats: int,
-                 warmup: int, num_samples: int) -> dict[str, Any]:
+                 warmup: int, num_samples: int, ensemble_members: int = 3) -> dict[str, Any]:
     import torch
 
     sync = torch.cuda.synchronize if device.startswith("cuda") else None
@@ -47,6 +51,19 @@ def _time_device(model: dict[str, Any], camera: tuple[int, int], device: str, re
 
     def single_deterministic() -> None:
         deterministic.sample(image, torque, num_samples=1)
+
+    # Issue 17: what each signal behind alpha costs per inference, the signal itself included.
+    def signal_spread() -> None:  # Proposed: M samples, their weighted spread
+        weighted_sigma(stochastic.sample(image, torque, num_samples=num_samples,
+                                         generator=generator))
+
+    def signal_force() -> None:  # the force heuristic: one sample to execute, ||tau_ext||
+        stochastic.sample(image, torque, num_samples=1, generator=generator)
+        np.linalg.norm(torque)
+
+    def signal_ensemble() -> None:  # N members of the deterministic size, their spread
+        weighted_sigma(np.stack([deterministic.sample(image, torque, num_samples=1)[0]
+                                 for _ in range(ensemble_members)]))
 
     with torch.inference_mode():
         image_t, torque_t = stochastic.preprocess(image[None], torque[None])
@@ -66,6 +83,10 @@ def _time_device(model: dict[str, Any], camera: tuple[int, int], device: str, re
         "batched": summarise(time_calls(batched, repeats, warmup, sync)),
         "sequential": summarise(time_calls(sequential, repeats, warmup, sync)),
         "deterministic": summarise(time_calls(single_deterministic, repeats, warmup, sync)),
+        "signal_spread": summarise(time_calls(signal_spread, repeats, warmup, sync)),
+        "signal_force": summarise(time_calls(signal_force, repeats, warmup, sync)),
+        "signal_ensemble": summarise(time_calls(signal_ensemble, repeats, warmup, sync)),
+        "ensemble_members": ensemble_members,
         **parts,
     }
     result["batched_over_sequential"] = result["batched"]["median"] / result["sequential"]["median"]
@@ -76,8 +97,11 @@ def _time_device(model: dict[str, Any], camera: tuple[int, int], device: str, re
 
 def bench_inference(model: dict[str, Any], camera: tuple[int, int], repeats: int, warmup: int,
                     num_samples: int = paper.NUM_SAMPLES, threads: int = 1,
-                    thread_sweep: list[int] | None = None) -> dict[str, Any]:
+                    thread_sweep: list[int] | None = None,
+                    ensemble_members: int = 3) -> dict[str, Any]:
     """Latencies (ms) on the CPU, and on CUDA when present, for one model size.
+
+    ensemble_members: N of the ensemble-disagreement signal (ensemble.members).
 
     thread_sweep: extra CPU thread counts at which the batched call is timed again.
     """
@@ -90,10 +114,11 @@ def bench_inference(model: dict[str, Any], camera: tuple[int, int], repeats: int
         "model": describe(config), "parameters": int(parameters), "num_samples": num_samples,
         "camera": list(camera), "devices": {},
     }
-    out["devices"]["cpu"] = _time_device(model, camera, "cpu", repeats, warmup, num_samples)
+    out["devices"]["cpu"] = _time_device(model, camera, "cpu", repeats, warmup, num_samples,
+                                         ensemble_members)
     if torch.cuda.is_available():
         out["devices"]["cuda"] = _time_device(model, camera, "cuda", repeats, warmup,
-                                              num_samples)
+                                              num_samples, ensemble_members)
     if thread_sweep:
         policy = random_policy(config)
         image, torque = _observation(camera)

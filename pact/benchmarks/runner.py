@@ -98,7 +98,8 @@ def plan_jobs(cfg: DictConfig, settings: BenchSettings, specs: dict[str, dict[st
                          and size not in SLOW_SIZES else [])
                 jobs.append(Job(f"inference/{size}", "inference:bench_inference", dict(
                     model=spec["model"], camera=spec["camera"], repeats=repeats, warmup=warmup,
-                    num_samples=num_samples, threads=settings.threads, thread_sweep=sweep)))
+                    num_samples=num_samples, threads=settings.threads, thread_sweep=sweep,
+                    ensemble_members=int(cfg.ensemble.members))))
         elif section == "control":
             jobs.append(Job("control", "control:bench_control", dict(
                 controller_cfg=controller, repeats=settings.repeats, warmup=settings.warmup,

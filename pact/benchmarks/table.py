@@ -58,8 +58,15 @@ def table_rows(report: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
             m = result["num_samples"]
             for key, name in (("batched", f"M={m} batched"), ("sequential", f"{m} x M=1"),
                               ("deterministic", "deterministic"), ("encode", "encoder"),
-                              ("decode_m", f"decoder M={m}")):
-                rows.append(("inference", f"{label} {device} {name}", *_stat(figures[key])))
+                              ("decode_m", f"decoder M={m}"),
+                              ("signal_spread", f"signal: spread of M={m} (Proposed)"),
+                              ("signal_force", "signal: 1 sample + ||tau_ext|| (force)"),
+                              ("signal_ensemble",
+                               f"signal: {figures.get('ensemble_members', '?')} members "
+                               "(ensemble)")):
+                if key in figures:
+                    rows.append(("inference", f"{label} {device} {name}",
+                                 *_stat(figures[key])))
             rows.append(("inference", f"{size} {device} batched / sequential",
                          f"{figures['batched_over_sequential']:.3f}", "", "ratio"))
         for threads, figures in result.get("thread_sweep_batched", {}).items():

@@ -70,8 +70,10 @@ def test_smoke_bench_writes_every_field(tmp_path: Path) -> None:
     assert set(sections) == {"inference", "control", "simulation", "training", "collection"}
     for size in ("smoke", "small"):
         cpu = sections["inference"][size]["devices"]["cpu"]
-        for key in ("batched", "sequential", "deterministic", "encode", "decode_m"):
+        for key in ("batched", "sequential", "deterministic", "encode", "decode_m",
+                    "signal_spread", "signal_force", "signal_ensemble"):
             _check_summary(cpu[key], f"inference.{size}.{key}")
+        assert cpu["ensemble_members"] == 3  # ensemble.members: issue 17's signal costs
         assert 0 < cpu["batched_over_sequential"] < 10
         training = sections["training"][size]
         _check_summary(training["seconds_per_step"], f"training.{size}")
