@@ -1,7 +1,8 @@
 # @package _global_
 # The embedded default: shows the real effect on 2 CPU cores in at most 45 minutes.
 # Same task, rates, chunk length (k+1 = 100), M = 10 and controller as the paper; smaller images,
-# a smaller network, fewer demonstrations and fewer evaluation trials.
+# a smaller network, fewer demonstrations and fewer evaluation trials; and issue 15's two measured
+# fixes of the model (below). preset=small_paper is this preset with the paper's model settings.
 preset_name: small
 data:
   name: small
@@ -19,6 +20,11 @@ model:
   n_decoder_layers: 3
   dim_feedforward: 512
   dropout: 0.1
+  # Issue 15 (docs/architecture.md, "Deviations from the paper"; 60 paired trials on harness v2):
+  # no blur curriculum (Ablation 14 -> 34 of 60, 20 gained, 0 lost), and the measured q as a
+  # third encoder token (Proposed 33 -> 49, 21 gained, 5 lost).
+  curriculum: {schedule: none}
+  joint_position_token: true
 trainer:
   max_steps: 1500
   batch_size: 32
@@ -28,6 +34,14 @@ trainer:
   limit_val_batches: 8
   checkpoint_every_n_steps: 250
   num_workers: 0
+controller:
+  # Issue 15: with the paper's 0.1 the EMA carries the pause's spread (raw sigma_W ~1.1, 1.5x
+  # sigma_max) through the whole transport, where the samples agree again (raw 0.09): transport
+  # sigma_norm 0.93 even on the validation demonstrations. 0.3 is the smallest of 0.1 / 0.2 /
+  # 0.3 / 0.5 whose validation transport median is <= 0.4 (0.29), chosen on the validation split
+  # only; measured afterwards on the 60 paired eval trials: Proposed 49 -> 51, transport 0.94 ->
+  # 0.26 (README).
+  gamma: 0.3
 eval:
   trials_per_direction: 5
   num_workers: 2

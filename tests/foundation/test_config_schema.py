@@ -106,12 +106,29 @@ def test_a_bad_value_fails_before_any_stage_naming_the_key(override: str, named:
     assert named in str(info.value)
 
 
-@pytest.mark.parametrize("exp", ["proposed", "ablation", "factr", "expert"])
-@pytest.mark.parametrize("preset", ["smoke", "small", "paper"])
+EXPS = sorted(p.stem for p in (ROOT / "conf" / "exp").glob("*.yaml"))
+PRESETS = sorted(p.stem for p in (ROOT / "conf" / "preset").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("exp", EXPS)
+@pytest.mark.parametrize("preset", PRESETS)
 def test_every_exp_and_preset_is_valid(exp: str, preset: str) -> None:
     from pact.config import validate_config
 
     validate_config(compose(f"+exp={exp}", f"preset={preset}"))
+
+
+def test_small_paper_is_the_small_preset_with_the_papers_model_settings() -> None:
+    small, paper_like = compose("preset=small"), compose("preset=small_paper")
+    assert (small.model.curriculum.schedule, small.model.joint_position_token) == ("none", True)
+    assert (paper_like.model.curriculum.schedule, paper_like.model.joint_position_token) == (
+        "linear", False)
+    assert compose("preset=paper").model.curriculum.schedule == "linear"  # the paper's own
+    for key in ("data", "trainer", "eval", "sim"):  # the rest is the small preset's
+        assert OmegaConf.to_container(small[key]) == OmegaConf.to_container(paper_like[key]), key
+    small.model.curriculum.schedule, small.model.joint_position_token = "linear", False
+    assert OmegaConf.to_container(small.model) == OmegaConf.to_container(paper_like.model)
+    assert (small.controller.gamma, paper_like.controller.gamma) == (0.3, 0.1)  # paper: 0.1
 
 
 @pytest.mark.parametrize(("override", "named"), [
