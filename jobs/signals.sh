@@ -7,6 +7,7 @@
 #
 #   jobs/signals.sh                                  # small preset, 15 trials per direction
 #   jobs/signals.sh eval.trials_per_direction=5      # extra arguments: Hydra overrides for all
+#   POPULATIONS=v2 jobs/signals.sh                   # a subset (also CONDITIONS=...)
 #
 # Each stage skips what is already up to date (config hashes), so an interrupted run resumes.
 set -euo pipefail
@@ -23,6 +24,5 @@ $PY -m pact.train +exp=ensemble "${common[@]}"
 for exp in proposed proposed_closed_loop force ensemble; do  # each signal's own thresholds
   $PY -m pact.calibrate +exp=$exp "${common[@]}"
 done
-$PY -m pact.eval -m "+exp=$CONDITIONS" "human=$POPULATIONS" "${common[@]}" \
-  "hydra.sweep.dir=$SWEEP_DIR" hydra.sweep.subdir='${hydra.job.num}_${hydra.job.override_dirname}'
+$PY -m pact.eval -m "+exp=$CONDITIONS" "human=$POPULATIONS" "${common[@]}" "hydra.sweep.dir=$SWEEP_DIR"
 $PY -m pact.report "sweep=$SWEEP_DIR" report.reference=proposed_closed_loop "${common[@]}"

@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 
 from pact import paper
-from pact.control.deviation import weighted_sigma
 from pact.benchmarks.sizes import describe, model_config, random_policy
 from pact.benchmarks.timing import set_threads, summarise, time_calls
+from pact.control.deviation import weighted_sigma
 
 
 def _observation(camera: tuple[int, int], seed: int = 0) -> tuple[np.ndarray, np.ndarray]:

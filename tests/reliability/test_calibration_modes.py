@@ -81,15 +81,20 @@ def test_force_heuristic_calibrates_its_own_signal_on_the_same_seeds_and_evaluat
     assert np.abs(np.diff(alpha)).max() <= 17 * 0.005 + 1e-9  # <= 17 ticks a step, slew-limited
 
 
+@pytest.mark.parametrize(("exp", "written"), [
+    ("proposed", CLOSED_LOOP_FILE),
+    ("force", "calibration_external_torque_closed_loop.json"),  # the heuristic: same guard
+])
 def test_closed_loop_seeds_that_clash_with_the_evaluation_are_refused(smoke_store,
-                                                                      tiny_policy_dir, tmp_path):
+                                                                      tiny_policy_dir, tmp_path,
+                                                                      exp, written):
     policy = _policy_copy(tiny_policy_dir, tmp_path)
-    result = run_pact("calibrate", *SMOKE_STORE, *SHORT, f"paths.output_dir={smoke_store}",
-                      f"policy={policy}", "calibrate.mode=closed_loop",
-                      "calibrate.seed_offset=100000")
+    result = run_pact("calibrate", *SMOKE_STORE, *SHORT[1:], f"+exp={exp}",
+                      f"paths.output_dir={smoke_store}", f"policy={policy}",
+                      "calibrate.mode=closed_loop", "calibrate.seed_offset=100000")
     assert result.returncode == 1
     assert "calibrate.seed_offset=100000" in result.stderr and "eval seeds" in result.stderr
-    assert not (policy / CLOSED_LOOP_FILE).exists()
+    assert not (policy / written).exists()
 
 
 def test_diagnose_writes_train_and_validation_fit(smoke_store, tiny_policy_dir, tmp_path):
