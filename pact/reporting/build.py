@@ -103,6 +103,8 @@ def build_report(cfg: DictConfig) -> Path:
     mechanism = _load_mechanism(cfg, state)
 
     reproduced, ordering = tables.ordering_statement(summaries)
+    paired = tables.paired_statement(runs)
+    ordering = f"{ordering}\n\n{paired}" if paired else ordering
     provenance = provenance_rows(cfg, runs, manifest is not None)
     text = render_report_markdown(cfg, state, runs, summaries, ordering, calibration, manifest,
                                   phase_sigma, provenance, mechanism)

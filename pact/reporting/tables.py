@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pact.paper import TABLE_II, TABLE_II_AVERAGE, TABLE_II_DIRECTIONS
 from pact.reporting.inputs import CONDITION_LABELS, CONDITIONS, EvalRun
 from pact.reporting.stats import format_interval, intervals_overlap
-from pact.results import Count, summarise
+from pact.results import Count, mcnemar_exact, paired_discordance, summarise
 
 # Paper Table II (pact.paper): column order, (successes, trials) per direction, and the
 # average rate as printed.
@@ -180,3 +180,21 @@ def _direction_statement(summaries: dict[str, ConditionSummary]) -> str:
     return (f"Per direction, FACTR is below Proposed in {len(below)} of {len(shared)} directions "
             f"({', '.join(below) or 'none'}; paper: all four), and the largest spread between "
             f"methods is in {' / '.join(ties)} ({spread[widest]:.2f}; paper: forward, 0.67).")
+
+
+def paired_statement(runs: dict[str, EvalRun]) -> str:
+    """Exact McNemar tests of each pair of conditions over trials paired by partner seed: with
+    paired seeds, the discordant pairs resolve differences that overlapping Wilson intervals
+    cannot. Empty when no pair shares seeds."""
+    parts = []
+    for a, b in (("proposed", "ablation"), ("proposed", "factr"), ("ablation", "factr")):
+        if a not in runs or b not in runs:
+            continue
+        only_a, only_b, pairs = paired_discordance(runs[a].trials, runs[b].trials)
+        if pairs:
+            parts.append(f"{CONDITION_LABELS[a]} vs {CONDITION_LABELS[b]}: {only_a} vs {only_b} "
+                         f"of {pairs} paired trials, p = {mcnemar_exact(only_a, only_b):.3g}")
+    if not parts:
+        return ""
+    return ("Paired by partner seed (exact McNemar on the discordant pairs: trials only the first "
+            "/ only the second condition succeeded): " + "; ".join(parts) + ".")

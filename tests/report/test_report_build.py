@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import re
 import shutil
 import sys
@@ -146,6 +147,15 @@ def test_report_table_matches_results_json(full_report):
         assert paper["Forward"] == {"proposed": "14/15", "ablation": "10/15",
                                     "factr": "4/15"}[exp]
     assert "The simulation reproduces the paper's ordering" in text
+    outcomes = {exp: {t["seed"]: t["success"] for t in json.loads(
+        (root / "runs" / "unit" / f"eval_{exp}" / "results.json").read_text())["trials"]}
+        for exp in ("proposed", "ablation")}
+    only_p = sum(v and not outcomes["ablation"][k] for k, v in outcomes["proposed"].items())
+    only_a = sum(v and not outcomes["proposed"][k] for k, v in outcomes["ablation"].items())
+    n = only_p + only_a  # the exact McNemar p by hand: 2 P[Bin(n, 1/2) <= min]
+    p = min(1.0, 2 * sum(math.comb(n, i) for i in range(min(only_p, only_a) + 1)) / 2 ** n)
+    assert (f"Proposed vs Ablation: {only_p} vs {only_a} of {len(outcomes['proposed'])} paired "
+            f"trials, p = {p:.3g}") in text
     failures = find_table(text, "Method", ["Failures"])
     assert {r["Method"]: r["torque_limit"] for r in failures} == {
         "Proposed": "1", "Ablation": "3", "FACTR": "7"}
