@@ -24,12 +24,14 @@ from pact.benchmarks.timing import set_threads, summarise, time_calls
 from pact.control.deviation import weighted_sigma
 
 
-def _observation(camera: tuple[int, int], seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """A camera-sized random frame (H, W, 3) uint8 and a torque (7,) N m: preprocessing counts."""
+def _observation(camera: tuple[int, int], seed: int = 0
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A camera-sized random frame (H, W, 3) uint8, a torque (7,) N m and joint positions (7,) rad
+    (read only by a policy with model.joint_position_token): preprocessing counts."""
     rng = np.random.default_rng(seed)
     height, width = camera
     return (rng.integers(0, 256, size=(height, width, 3), dtype=np.uint8),
-            rng.normal(0.0, 2.0, size=7))
+            rng.normal(0.0, 2.0, size=7), rng.normal(0.0, 0.5, size=7))
 
 
 def _time_device(model: dict[str, Any], camera: tuple[int, int], device: str, repeats: int,
@@ -39,38 +41,41 @@ def _time_device(model: dict[str, Any], camera: tuple[int, int], device: str, re
     sync = torch.cuda.synchronize if device.startswith("cuda") else None
     stochastic = random_policy(model_config(model, "cvae"), device=device)
     deterministic = random_policy(model_config(model, "deterministic"), device=device)
-    image, torque = _observation(camera)
+    image, torque, q = _observation(camera)
     generator = torch.Generator().manual_seed(0)
 
     def batched() -> None:
-        stochastic.sample(image, torque, num_samples=num_samples, generator=generator)
+        stochastic.sample(image, torque, num_samples=num_samples, generator=generator,
+                          joint_position=q)
 
     def sequential() -> None:
         for _ in range(num_samples):
-            stochastic.sample(image, torque, num_samples=1, generator=generator)
+            stochastic.sample(image, torque, num_samples=1, generator=generator, joint_position=q)
 
     def single_deterministic() -> None:
-        deterministic.sample(image, torque, num_samples=1)
+        deterministic.sample(image, torque, num_samples=1, joint_position=q)
 
     # Issue 17: what each signal behind alpha costs per inference, the signal itself included.
     def signal_spread() -> None:  # Proposed: M samples, their weighted spread
         weighted_sigma(stochastic.sample(image, torque, num_samples=num_samples,
-                                         generator=generator))
+                                         generator=generator, joint_position=q))
 
     def signal_force() -> None:  # the force heuristic: one sample to execute, ||tau_ext||
-        stochastic.sample(image, torque, num_samples=1, generator=generator)
+        stochastic.sample(image, torque, num_samples=1, generator=generator, joint_position=q)
         np.linalg.norm(torque)
 
     def signal_ensemble() -> None:  # N members of the deterministic size, their spread
-        weighted_sigma(np.stack([deterministic.sample(image, torque, num_samples=1)[0]
-                                 for _ in range(ensemble_members)]))
+        weighted_sigma(np.stack([
+            deterministic.sample(image, torque, num_samples=1, joint_position=q)[0]
+            for _ in range(ensemble_members)]))
 
     with torch.inference_mode():
         image_t, torque_t = stochastic.preprocess(image[None], torque[None])
-        context = stochastic.net.encode(image_t, torque_t)
+        q_t = stochastic.joint_position_tensor(q[None])
+        context = stochastic.net.encode(image_t, torque_t, joint_position=q_t)
 
         def encode() -> None:
-            stochastic.net.encode(image_t, torque_t)
+            stochastic.net.encode(image_t, torque_t, joint_position=q_t)
 
         def decode() -> None:
             stochastic.net.sample_chunks(context, num_samples)
@@ -121,12 +126,13 @@ def bench_inference(model: dict[str, Any], camera: tuple[int, int], repeats: int
                                               num_samples, ensemble_members)
     if thread_sweep:
         policy = random_policy(config)
-        image, torque = _observation(camera)
+        image, torque, q = _observation(camera)
         sweep = {}
         for count in thread_sweep:
             set_threads(count)
             sweep[str(count)] = summarise(time_calls(
-                lambda: policy.sample(image, torque, num_samples=num_samples), repeats, warmup))
+                lambda: policy.sample(image, torque, num_samples=num_samples, joint_position=q),
+                repeats, warmup))
         set_threads(threads)
         out["thread_sweep_batched"] = sweep
     return out

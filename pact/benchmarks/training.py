@@ -21,19 +21,23 @@ from pact.benchmarks.timing import peak_rss_mb, set_threads, summarise
 
 
 def synthetic_batch(config, batch_size: int, seed: int) -> dict[str, Any]:
-    """A batch shaped like pact.data's: image (B, 3, S, S) in [0, 1], z-scored torque/actions."""
+    """A batch shaped like pact.data's: image (B, 3, S, S) in [0, 1], z-scored torque/actions
+    (and z-scored joint positions (B, 7) when the preset has model.joint_position_token)."""
     import torch
 
     generator = torch.Generator().manual_seed(seed)
     size, k1 = config.image_size, config.chunk_size
     is_pad = torch.zeros(batch_size, k1, dtype=torch.bool)
     is_pad[0, k1 // 2:] = True  # one chunk runs past its episode's end, as real batches do
-    return {
+    batch = {
         "image": torch.rand(batch_size, 3, size, size, generator=generator),
         "external_torque": torch.randn(batch_size, config.torque_dim, generator=generator),
         "action": torch.randn(batch_size, k1, config.action_dim, generator=generator),
         "action_is_pad": is_pad,
     }
+    if config.joint_position_token:  # z-scored q_t, as pact.data's batches carry it
+        batch["joint_position"] = torch.randn(batch_size, config.action_dim, generator=generator)
+    return batch
 
 
 def bench_training(model: dict[str, Any], trainer: dict[str, Any], steps: int, warmup: int,

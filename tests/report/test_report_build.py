@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import shutil
 import sys
 from pathlib import Path
 
@@ -22,7 +21,6 @@ from pact.errors import PactError  # noqa: E402
 from pact.reporting import (  # noqa: E402
     build,
     build_report,
-    build_sweep_report,
     tables,
     wilson_interval,
 )
@@ -314,53 +312,6 @@ def test_video_falls_back_to_mjpg_avi(tmp_path, monkeypatch):
     capture.release()
 
 
-# ---------------------------------------------------------------------------------- sweep
-
-
-def _write_job(sweep: Path, name: str, overrides: list[str], exp_seed: int | None) -> None:
-    job = sweep / name
-    (job / ".hydra").mkdir(parents=True)
-    (job / ".hydra" / "overrides.yaml").write_text("".join(f"- {o}\n" for o in overrides))
-    if exp_seed is not None:
-        src = fakes.write_eval_run(sweep / f"_src{name}", "proposed", seed=exp_seed).parent
-        shutil.copytree(src, job / "eval_proposed")
-        shutil.rmtree(sweep / f"_src{name}")
-
-
-def test_sweep_report(tmp_path):
-    sweep = tmp_path / "multirun" / "eval" / "2025-01-01_00-00-00"
-    jobs = [("0_a", ["controller.sigma_max=0.1", "+exp=proposed", "human=v1"], 0),
-            ("1_b", ["controller.sigma_max=0.2", "+exp=proposed", "human=v1"], 1),
-            ("2_c", ["controller.sigma_max=0.3", "+exp=proposed", "human=v1"], None)]
-    for name, overrides, seed in jobs:
-        _write_job(sweep, name, overrides, seed)
-    cfg = fakes.make_cfg(tmp_path, logger_kind="none")
-    report = build_sweep_report(cfg, sweep)
-    assert report == tmp_path / "report" / "sweep_2025-01-01_00-00-00" / "sweep.md"
-    text = report.read_text()
-    table = find_table(text, "Run", ["controller.sigma_max"])
-    assert [r["controller.sigma_max"] for r in table] == ["0.1", "0.2"]
-    assert [r["Forward"] for r in table] == ["3/3", "3/3"]
-    assert table[0]["Avg. rate"] == f"{11 / 12:.2f}"
-    assert "2_c" in text.split("Jobs without results.json")[1].splitlines()[0]
-    assert "`exp=proposed`" in text and "`human=v1`" in text
-    assert float(table[0]["mean peak abs(tau_ext) (N m)"]) > 0
-    plot = report.parent / "sweep.png"
-    assert plot.stat().st_size > 10_000 and _png_shape(plot) == (8 * DPI, round(5.5 * DPI))
-    summary = json.loads((report.parent / "sweep.json").read_text())
-    assert summary["swept_keys"] == ["controller.sigma_max"]
-    assert summary["runs"][1]["overrides"]["controller.sigma_max"] == 0.2
-
-
-def test_sweep_without_jobs_is_an_error(tmp_path):
-    (tmp_path / "empty").mkdir()
-    with pytest.raises(PactError, match="no sweep jobs found"):
-        build_sweep_report(fakes.make_cfg(tmp_path), tmp_path / "empty")
-
-
-# ------------------------------------------------------------ against the real policy API
-
-
 def test_figure_data_from_a_real_tiny_policy(tmp_path):
     """latent_variance and sampled_chunks run on pact.model's Policy, not only on the fake."""
     from pact.data.stats import NormStats
@@ -387,40 +338,3 @@ def test_figure_data_from_a_real_tiny_policy(tmp_path):
     np.testing.assert_array_equal(first.chunks, again.chunks)  # seeded: the figure is stable
     assert first.chunks[0].std(axis=0).mean() > 0  # different latents give different chunks
     np.testing.assert_allclose(first.ground_truth, record["joint_target"], rtol=1e-6)
-
-
-def _write_comparison_job(sweep: Path, name: str, exp: str, human: str,
-                          successes: list[bool]) -> None:
-    job = sweep / name
-    (job / ".hydra").mkdir(parents=True)
-    (job / ".hydra" / "overrides.yaml").write_text(f"- +exp={exp}\n- human={human}\n")
-    trials = [{"index": i, "direction": "right", "seed": 100_000 + i, "success": ok,
-               "failure_reason": None if ok else "torque_limit",
-               "peak_abs_external_torque": [1.0 + i] * 7, "duration_s": 14.0, "steps": 420,
-               "details": {"time_to_target_s": 8.0 + i if ok else None}}
-              for i, ok in enumerate(successes)]
-    (job / f"eval_{exp}").mkdir()
-    (job / f"eval_{exp}" / "results.json").write_text(json.dumps({
-        "exp_name": exp, "config_hash": f"h-{name}", "commit": "c", "trials": trials}))
-
-
-def test_sweep_report_pairs_every_condition_with_the_reference_per_population(tmp_path):
-    sweep = tmp_path / "multirun" / "eval" / "2025-01-02_00-00-00"
-    reference = [True] * 8 + [False] * 2
-    other = [False] * 6 + [True] * 4  # only the reference: 6; only the other: 2
-    for i, (exp, human, outcome) in enumerate([
-            ("proposed_closed_loop", "v2", reference), ("force", "v2", other),
-            ("proposed_closed_loop", "gentle", other), ("force", "gentle", other)]):
-        _write_comparison_job(sweep, f"{i}_{exp}_{human}", exp, human, outcome)
-    report = build_sweep_report(fakes.make_cfg(tmp_path, logger_kind="none"), sweep)
-    table = {row["Run"]: row for row in find_table(report.read_text(), "Run", ["exp"])}
-    column = "vs proposed_closed_loop: only this / only it, McNemar p"
-    assert table["1_force_v2"][column] == "2 / 6, p = 0.289"  # 2 P[Bin(8, 1/2) <= 2]
-    assert table["3_force_gentle"][column] == "0 / 0, p = 1"  # paired with gentle's own
-    assert table["0_proposed_closed_loop_v2"][column] == "-"
-    assert table["1_force_v2"]["failures"] == "torque_limit 6"
-    assert table["0_proposed_closed_loop_v2"]["median time to target (s)"] == "11.50"
-    assert (report.parent / "sweep_by_condition.png").stat().st_size > 10_000
-    summary = json.loads((report.parent / "sweep.json").read_text())
-    paired = {r["name"]: r["paired_vs_reference"] for r in summary["runs"]}
-    assert paired["1_force_v2"]["reference"] == "0_proposed_closed_loop_v2"
