@@ -7,9 +7,14 @@
 #
 #   jobs/signals.sh                                  # small preset, 15 trials per direction
 #   jobs/signals.sh eval.trials_per_direction=5      # extra arguments: Hydra overrides for all
+#                                                    # (single values: the layout below names a
+#                                                    # job by population and condition only)
 #   POPULATIONS=v2 jobs/signals.sh                   # a subset (also CONDITIONS=...)
 #
 # Each stage skips what is already up to date (config hashes), so an interrupted run resumes.
+# Each job writes to <sweep dir>/<population>/<condition>/ (not Hydra's job number), so a run
+# over a subset (POPULATIONS=..., CONDITIONS=...) resumes into, and adds to, the same sweep; the
+# populations are the outer loop, so an interrupted sweep leaves whole populations behind it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash jobs/setup.sh
@@ -24,5 +29,6 @@ $PY -m pact.train +exp=ensemble "${common[@]}"
 for exp in proposed proposed_closed_loop force ensemble; do  # each signal's own thresholds
   $PY -m pact.calibrate +exp=$exp "${common[@]}"
 done
-$PY -m pact.eval -m "+exp=$CONDITIONS" "human=$POPULATIONS" "${common[@]}" "hydra.sweep.dir=$SWEEP_DIR"
+$PY -m pact.eval -m "human=$POPULATIONS" "+exp=$CONDITIONS" "${common[@]}" \
+  "hydra.sweep.dir=$SWEEP_DIR" 'hydra.sweep.subdir=${human.name}/${exp_name}'
 $PY -m pact.report "sweep=$SWEEP_DIR" report.reference=proposed_closed_loop "${common[@]}"

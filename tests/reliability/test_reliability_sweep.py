@@ -5,6 +5,7 @@ settings runs every job in its own directory with its own results.json, and
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import yaml
@@ -18,13 +19,21 @@ def multirun_dir(output_dir: Path) -> Path:
     return sweep
 
 
-def job_results(sweep: Path) -> dict[str, tuple[dict, dict]]:
-    """job directory name -> (results.json, the job's composed .hydra/config.yaml)."""
+def job_results(sweep: Path, pattern: str = "*/results.json") -> dict[str, tuple[dict, dict]]:
+    """job directory (relative to the sweep) -> (results.json, its .hydra/config.yaml)."""
     jobs = {}
-    for results in sorted(sweep.glob("*/results.json")):
+    for results in sorted(sweep.glob(pattern)):
         config = yaml.safe_load((results.parent / ".hydra" / "config.yaml").read_text())
-        jobs[results.parent.name] = (json.loads(results.read_text()), config)
+        jobs[str(results.parent.relative_to(sweep))] = (json.loads(results.read_text()), config)
     return jobs
+
+
+def signals_subdir() -> str:
+    """The ``hydra.sweep.subdir=...`` override jobs/signals.sh passes (tested here as written)."""
+    script = (Path(__file__).resolve().parents[2] / "jobs" / "signals.sh").read_text()
+    match = re.search(r"'(hydra\.sweep\.subdir=[^']+)'", script)
+    assert match, "jobs/signals.sh no longer sets hydra.sweep.subdir"
+    return match.group(1)
 
 
 def report(sweep: Path, output_dir: Path) -> dict:
@@ -85,8 +94,9 @@ def test_fault_setting_sweep_of_a_learned_policy(tiny_policy_dir: Path, tmp_path
 
 def test_signal_comparison_multirun_over_partner_populations(tiny_policy_dir: Path,
                                                              tmp_path: Path):
-    """Issue 17's shape at smoke size: conditions x v2 populations in one multirun, every run
-    paired against the reference condition of its own population."""
+    """Issue 17's shape at smoke size: conditions x v2 populations in one multirun laid out as
+    jobs/signals.sh lays it out (<population>/<condition>/), every run paired against the
+    reference condition of its own population."""
     import shutil
 
     policy = tmp_path / "policy"
@@ -94,15 +104,17 @@ def test_signal_comparison_multirun_over_partner_populations(tiny_policy_dir: Pa
     (policy / "calibration_external_torque_closed_loop.json").write_text(json.dumps(
         {"sigma_min": 0.5, "sigma_max": 3.0, "mode": "closed_loop"}))
     result = run_pact(
-        "eval", "-m", "+exp=proposed,force", "human=v2,v2_hesitant", "preset=smoke",
+        "eval", "-m", "human=v2,v2_hesitant", "+exp=proposed,force", "preset=smoke",
+        signals_subdir(),
         f"policy={policy}", "eval.trials_per_direction=1", "eval.directions=[right,left]",
         "eval.num_workers=1", "eval.render=false", "logger=none", *FAST_SIM,
         "sim.episode_steps=150", f"paths.output_dir={tmp_path}", timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     sweep = multirun_dir(tmp_path)
-    jobs = job_results(sweep)
-    cells = {(c["exp_name"], r["human_model"]) for r, c in jobs.values()}
-    assert cells == {(e, h) for e in ("proposed", "force") for h in ("v2", "v2_hesitant")}
+    jobs = job_results(sweep, "*/*/results.json")
+    assert set(jobs) == {f"{h}/{e}" for e in ("proposed", "force") for h in ("v2", "v2_hesitant")}
+    for name, (results, config) in jobs.items():
+        assert name == f"{results['human_model']}/{config['exp_name']}"
     for results, config in jobs.values():
         signal = "external_torque" if config["exp_name"] == "force" else "action_deviation"
         assert results["controller"]["signal"] == signal
@@ -115,7 +127,7 @@ def test_signal_comparison_multirun_over_partner_populations(tiny_policy_dir: Pa
     assert result.returncode == 0, result.stderr[-3000:]
     out = tmp_path / "report" / f"sweep_{sweep.name}"
     aggregated = json.loads((out / "sweep.json").read_text())
-    assert aggregated["swept_keys"] == ["exp", "human"] and aggregated["reference"] == "proposed"
+    assert aggregated["swept_keys"] == ["human", "exp"] and aggregated["reference"] == "proposed"
     paired = {r["name"]: r["paired_vs_reference"] for r in aggregated["runs"]}
     for name, test in paired.items():
         if "force" in name:  # paired with proposed of the same population, seed for seed

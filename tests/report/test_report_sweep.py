@@ -74,7 +74,7 @@ def test_sweep_without_jobs_is_an_error(tmp_path):
 
 
 def _write_comparison_job(sweep: Path, name: str, exp: str, human: str,
-                          successes: list[bool]) -> None:
+                          successes: list[bool], latency_ms: float = 12.5) -> None:
     job = sweep / name
     (job / ".hydra").mkdir(parents=True)
     (job / ".hydra" / "overrides.yaml").write_text(f"- +exp={exp}\n- human={human}\n")
@@ -85,26 +85,31 @@ def _write_comparison_job(sweep: Path, name: str, exp: str, human: str,
               for i, ok in enumerate(successes)]
     (job / f"eval_{exp}").mkdir()
     (job / f"eval_{exp}" / "results.json").write_text(json.dumps({
-        "exp_name": exp, "config_hash": f"h-{name}", "commit": "c", "trials": trials}))
+        "exp_name": exp, "config_hash": f"h-{name}", "commit": "c", "trials": trials,
+        "inference_latency_ms": {"median": latency_ms, "p90": latency_ms, "count": 100}}))
 
 
 def test_sweep_report_pairs_every_condition_with_the_reference_per_population(tmp_path):
     sweep = tmp_path / "multirun" / "eval" / "2025-01-02_00-00-00"
     reference = [True] * 8 + [False] * 2
     other = [False] * 6 + [True] * 4  # only the reference: 6; only the other: 2
-    for i, (exp, human, outcome) in enumerate([
-            ("proposed_closed_loop", "v2", reference), ("force", "v2", other),
-            ("proposed_closed_loop", "gentle", other), ("force", "gentle", other)]):
-        _write_comparison_job(sweep, f"{i}_{exp}_{human}", exp, human, outcome)
+    # jobs/signals.sh's layout: one sub-directory per population, one below it per condition
+    for exp, human, outcome, latency in [
+            ("proposed_closed_loop", "v2", reference, 30.0), ("force", "v2", other, 4.0),
+            ("proposed_closed_loop", "gentle", other, 31.0), ("force", "gentle", other, 5.0)]:
+        _write_comparison_job(sweep, f"{human}/{exp}", exp, human, outcome, latency)
     report = build_sweep_report(fakes.make_cfg(tmp_path, logger_kind="none"), sweep)
     table = {row["Run"]: row for row in find_table(report.read_text(), "Run", ["exp"])}
     column = "vs proposed_closed_loop: only this / only it, McNemar p"
-    assert table["1_force_v2"][column] == "2 / 6, p = 0.289"  # 2 P[Bin(8, 1/2) <= 2]
-    assert table["3_force_gentle"][column] == "0 / 0, p = 1"  # paired with gentle's own
-    assert table["0_proposed_closed_loop_v2"][column] == "-"
-    assert table["1_force_v2"]["failures"] == "torque_limit 6"
-    assert table["0_proposed_closed_loop_v2"]["median time to target (s)"] == "11.50"
+    assert table["v2/force"][column] == "2 / 6, p = 0.289"  # 2 P[Bin(8, 1/2) <= 2]
+    assert table["gentle/force"][column] == "0 / 0, p = 1"  # paired with gentle's own
+    assert table["v2/proposed_closed_loop"][column] == "-"
+    assert table["v2/force"]["failures"] == "torque_limit 6"
+    assert table["v2/proposed_closed_loop"]["median time to target (s)"] == "11.50"
+    assert table["v2/force"]["median inference (ms)"] == "4.0"
     assert (report.parent / "sweep_by_condition.png").stat().st_size > 10_000
     summary = json.loads((report.parent / "sweep.json").read_text())
     paired = {r["name"]: r["paired_vs_reference"] for r in summary["runs"]}
-    assert paired["1_force_v2"]["reference"] == "0_proposed_closed_loop_v2"
+    assert paired["v2/force"]["reference"] == "v2/proposed_closed_loop"
+    latency = {r["name"]: r["median_inference_latency_ms"] for r in summary["runs"]}
+    assert latency["gentle/proposed_closed_loop"] == 31.0
