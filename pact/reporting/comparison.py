@@ -59,6 +59,12 @@ def median_time_to_target(run) -> float | None:
     return float(np.median(times)) if times else None
 
 
+def median_inference_ms(run) -> float | None:
+    """The median in-loop inference time (ms) over the run's trials: what its signal costs
+    (M samples, N members, one sample), measured under the eval's own worker load."""
+    return (run.run.data.get("inference_latency_ms") or {}).get("median")
+
+
 def plot_grouped(runs: list, x_key: str, path: Path) -> Path:
     """Success against ``x_key`` (the partner population), one line per condition."""
     lines: dict[str, dict[Any, list]] = defaultdict(lambda: defaultdict(list))

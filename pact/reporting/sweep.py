@@ -134,13 +134,14 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
     for r in done:
         s = r.summary
         time_to_target = comparison.median_time_to_target(r)
+        inference_ms = comparison.median_inference_ms(r)
         rows.append([r.name, *(str(r.overrides.get(k, "-")) for k in swept),
                      *(s.by_direction[d].fraction() if d in s.by_direction else "-"
                        for d in directions),
                      f"{s.total.rate:.2f}", format_interval(s.total.wilson95),
                      "n/a" if s.mean_peak_torque is None else f"{s.mean_peak_torque:.2f}",
                      "n/a" if time_to_target is None else f"{time_to_target:.2f}",
-                     _latency_text(r),
+                     "n/a" if inference_ms is None else f"{inference_ms:.1f}",
                      comparison.failure_text(dict(s.failure_reasons)),
                      *([comparison.paired_text(tests.get(r.name))] if tests else [])])
     plot_path = plot_sweep(done, swept, out_dir / "sweep.png")
@@ -177,7 +178,7 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
                   "rate": r.summary.total.rate, "wilson95": list(r.summary.total.wilson95),
                   "mean_peak_abs_external_torque": r.summary.mean_peak_torque,
                   "median_time_to_target_s": comparison.median_time_to_target(r),
-                  "median_inference_latency_ms": _median_latency(r),
+                  "median_inference_latency_ms": comparison.median_inference_ms(r),
                   "failure_reasons": dict(r.summary.failure_reasons),
                   "paired_vs_reference": tests.get(r.name),
                   "config_hash": r.run.data.get("config_hash"), "commit": r.run.data.get("commit")}
@@ -187,18 +188,6 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
     })
     _log_sweep(cfg, sweep_dir.name, columns, rows, plot_path)
     return report_path
-
-
-def _median_latency(run: SweepRun) -> float | None:
-    """The median in-loop inference time (ms) over the run's trials: what its signal costs
-    (M samples, N members, one sample), measured under the eval's own worker load."""
-    latency = run.run.data.get("inference_latency_ms") or {}
-    return latency.get("median")
-
-
-def _latency_text(run: SweepRun) -> str:
-    median = _median_latency(run)
-    return "n/a" if median is None else f"{median:.1f}"
 
 
 def _sort_values(values: list[Any]) -> list[Any]:

@@ -115,7 +115,6 @@ def test_signal_comparison_multirun_over_partner_populations(tiny_policy_dir: Pa
     assert set(jobs) == {f"{h}/{e}" for e in ("proposed", "force") for h in ("v2", "v2_hesitant")}
     for name, (results, config) in jobs.items():
         assert name == f"{results['human_model']}/{config['exp_name']}"
-    for results, config in jobs.values():
         signal = "external_torque" if config["exp_name"] == "force" else "action_deviation"
         assert results["controller"]["signal"] == signal
         if signal == "external_torque":  # its own thresholds, not the CVAE's

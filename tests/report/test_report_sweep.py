@@ -69,8 +69,7 @@ def test_sweep_without_jobs_is_an_error(tmp_path):
         build_sweep_report(fakes.make_cfg(tmp_path), tmp_path / "empty")
 
 
-# ------------------------------------------------------------ against the real policy API
-
+# ------------------------------------------------ conditions x populations (jobs/signals.sh)
 
 
 def _write_comparison_job(sweep: Path, name: str, exp: str, human: str,
