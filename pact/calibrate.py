@@ -69,21 +69,15 @@ def sigma_ema_trace(policy, record: dict[str, np.ndarray], controller: DictConfi
     from pact.control.runtime import PolicyRuntime, RuntimeConfig
     from pact.control.stiffness import gain_controller_from_config
     from pact.results import TrialSpec
+    from pact.trials import RuntimeSampler
     from sim.env import urdf_joint_limits
 
     settings = to_container(controller)
-    generator = torch.Generator().manual_seed(rng_seed)
-    num_samples = int(settings["num_samples"])
-    prior_mean_first = settings["execute"] == "prior_mean"
-
-    def sample_fn(image, torque):
-        return policy.sample(image, torque, num_samples=num_samples, generator=generator,
-                             joint_position=runtime.observed_joint_position,
-                             prior_mean_first=prior_mean_first)
-
+    sampler = RuntimeSampler(policy, settings, torch.Generator().manual_seed(rng_seed))
     gains = gain_controller_from_config({**settings, "kind": "adaptive"})
-    runtime = PolicyRuntime(sample_fn, policy.denormalize, gains, *urdf_joint_limits(),
+    runtime = PolicyRuntime(sampler, policy.denormalize, gains, *urdf_joint_limits(),
                             RuntimeConfig.from_mapping(settings))
+    sampler.runtime = runtime
     trace: list[float] = []
 
     def after_step(step, info, command) -> None:

@@ -105,7 +105,8 @@ def run(cfg: DictConfig) -> Path:
     robot = None
     try:
         runtime = PolicyRuntime(
-            lambda image, tau: policy.sample(image, tau, runtime.observed_joint_position),
+            lambda image, tau: policy.sample(image, tau, runtime.observed_joint_position,
+                                             runtime.observed_torque_change),
             policy.denormalize, gains, lower, upper, config)
         robot = FrankyRobot(bridge, camera, np.asarray(cfg.sim.robot.home_q), lower, upper,
                             (np.asarray(low["k"]), np.asarray(low["d"])),

@@ -49,9 +49,11 @@ def _split_fit(policy, dataset, stride: int, scales: list[float], num_samples: i
             valid = ~torch.stack([b["action_is_pad"] for b in batch])
             q = (torch.stack([b["joint_position"] for b in batch])
                  if net.config.joint_position_token else None)
+            change = (torch.stack([b["torque_change"] for b in batch])
+                      if net.config.torque_change_token else None)
             clean = None  # the scale-0 context, which the spread below reuses
             for scale in scales:
-                context = net.encoder(image, torque, scale, q)  # the blur even in eval mode
+                context = net.encoder(image, torque, scale, q, change)  # the blur even in eval mode
                 clean = context if scale == 0.0 else clean
                 z = net.prior_distribution(context)[0] if net.is_cvae else None
                 error = (net.decode(context, z) - action).abs() * std  # (B, K+1, d_a) rad

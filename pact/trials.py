@@ -102,6 +102,30 @@ def scripted_eval_trial(spec: TrialSpec, settings: dict[str, Any]) -> tuple[Tria
     return result, (recorder.trace_arrays() if recorder is not None else {})
 
 
+class RuntimeSampler:
+    """A ``PolicyRuntime``'s ``sample_fn(image, torque) -> (M[+1], K+1, d_a)``: the policy's chunks
+    for the step's image and tau_ext, with what the runtime observed at the step (measured q,
+    the torque change) for a policy that reads them. Set ``runtime`` before the first step.
+
+    controller: the resolved controller mapping (num_samples, execute).
+    """
+
+    def __init__(self, policy, controller: dict[str, Any], generator) -> None:
+        self.policy = policy
+        self.num_samples = int(controller["num_samples"])
+        self.prior_mean_first = controller["execute"] == "prior_mean"
+        self.generator = generator
+        self.runtime = None
+
+    def __call__(self, image: np.ndarray, torque: np.ndarray) -> np.ndarray:
+        runtime = self.runtime
+        return self.policy.sample(image, torque, num_samples=self.num_samples,
+                                  generator=self.generator,
+                                  joint_position=runtime.observed_joint_position,
+                                  torque_change=runtime.observed_torque_change,
+                                  prior_mean_first=self.prior_mean_first)
+
+
 def policy_agent(policy, seed: int, settings: dict[str, Any], joint_lower: np.ndarray,
                  joint_upper: np.ndarray) -> FaultInjectingAgent:
     """``PolicyRuntime`` for a learned policy, behind the eval's fault overlay.
@@ -120,20 +144,13 @@ def policy_agent(policy, seed: int, settings: dict[str, Any], joint_lower: np.nd
     gains = gain_controller_from_config(controller, calibration.get("sigma_min"),
                                         calibration.get("sigma_max"))
     injector = FaultInjector(settings["faults"], seed=seed)
-    generator = torch.Generator().manual_seed(int(seed))
-    num_samples = int(controller["num_samples"])
-    prior_mean_first = controller["execute"] == "prior_mean"
-
-    def sample_fn(image, torque):  # q: the step's measured q, for a policy that reads it
-        return policy.sample(image, torque, num_samples=num_samples, generator=generator,
-                             joint_position=runtime.observed_joint_position,
-                             prior_mean_first=prior_mean_first)
-
+    sampler = RuntimeSampler(policy, controller, torch.Generator().manual_seed(int(seed)))
     runtime = PolicyRuntime(
-        injector.wrap_sample_fn(sample_fn), policy.denormalize, gains, joint_lower, joint_upper,
+        injector.wrap_sample_fn(sampler), policy.denormalize, gains, joint_lower, joint_upper,
         RuntimeConfig.from_mapping(controller, delay_by_latency=settings["delay_by_latency"],
                                    inference_latency_s=settings.get("inference_latency_s")),
     )
+    sampler.runtime = runtime
     return FaultInjectingAgent(runtime, injector)
 
 

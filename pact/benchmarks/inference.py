@@ -25,13 +25,16 @@ from pact.control.deviation import weighted_sigma
 
 
 def _observation(camera: tuple[int, int], seed: int = 0
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A camera-sized random frame (H, W, 3) uint8, a torque (7,) N m and joint positions (7,) rad
-    (read only by a policy with model.joint_position_token): preprocessing counts."""
+                 ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """A camera-sized random frame (H, W, 3) uint8, a torque (7,) N m and the extra inputs:
+    joint positions (7,) rad and a torque change (7,) N m, read only by a policy with
+    model.joint_position_token / model.torque_change_token. Preprocessing counts."""
     rng = np.random.default_rng(seed)
     height, width = camera
+    extra = {"joint_position": rng.normal(0.0, 0.5, size=7),
+             "torque_change": rng.normal(0.0, 1.0, size=7)}
     return (rng.integers(0, 256, size=(height, width, 3), dtype=np.uint8),
-            rng.normal(0.0, 2.0, size=7), rng.normal(0.0, 0.5, size=7))
+            rng.normal(0.0, 2.0, size=7), extra)
 
 
 def _time_device(model: dict[str, Any], camera: tuple[int, int], device: str, repeats: int,
@@ -41,41 +44,43 @@ def _time_device(model: dict[str, Any], camera: tuple[int, int], device: str, re
     sync = torch.cuda.synchronize if device.startswith("cuda") else None
     stochastic = random_policy(model_config(model, "cvae"), device=device)
     deterministic = random_policy(model_config(model, "deterministic"), device=device)
-    image, torque, q = _observation(camera)
+    image, torque, extra = _observation(camera)
     generator = torch.Generator().manual_seed(0)
 
     def batched() -> None:
         stochastic.sample(image, torque, num_samples=num_samples, generator=generator,
-                          joint_position=q)
+                          **extra)
 
     def sequential() -> None:
         for _ in range(num_samples):
-            stochastic.sample(image, torque, num_samples=1, generator=generator, joint_position=q)
+            stochastic.sample(image, torque, num_samples=1, generator=generator, **extra)
 
     def single_deterministic() -> None:
-        deterministic.sample(image, torque, num_samples=1, joint_position=q)
+        deterministic.sample(image, torque, num_samples=1, **extra)
 
     # Issue 17: what each signal behind alpha costs per inference, the signal itself included.
     def signal_spread() -> None:  # Proposed: M samples, their weighted spread
         weighted_sigma(stochastic.sample(image, torque, num_samples=num_samples,
-                                         generator=generator, joint_position=q))
+                                         generator=generator, **extra))
 
     def signal_force() -> None:  # the force heuristic: one sample to execute, ||tau_ext||
-        stochastic.sample(image, torque, num_samples=1, generator=generator, joint_position=q)
+        stochastic.sample(image, torque, num_samples=1, generator=generator, **extra)
         np.linalg.norm(torque)
 
     def signal_ensemble() -> None:  # N members of the deterministic size, their spread
         weighted_sigma(np.stack([
-            deterministic.sample(image, torque, num_samples=1, joint_position=q)[0]
+            deterministic.sample(image, torque, num_samples=1, **extra)[0]
             for _ in range(ensemble_members)]))
 
     with torch.inference_mode():
         image_t, torque_t = stochastic.preprocess(image[None], torque[None])
-        q_t = stochastic.joint_position_tensor(q[None])
-        context = stochastic.net.encode(image_t, torque_t, joint_position=q_t)
+        tokens = {"joint_position": stochastic.joint_position_tensor(
+                      extra["joint_position"][None]),
+                  "torque_change": stochastic.torque_change_tensor(extra["torque_change"][None])}
+        context = stochastic.net.encode(image_t, torque_t, **tokens)
 
         def encode() -> None:
-            stochastic.net.encode(image_t, torque_t, joint_position=q_t)
+            stochastic.net.encode(image_t, torque_t, **tokens)
 
         def decode() -> None:
             stochastic.net.sample_chunks(context, num_samples)
@@ -126,12 +131,12 @@ def bench_inference(model: dict[str, Any], camera: tuple[int, int], repeats: int
                                               num_samples, ensemble_members)
     if thread_sweep:
         policy = random_policy(config)
-        image, torque, q = _observation(camera)
+        image, torque, extra = _observation(camera)
         sweep = {}
         for count in thread_sweep:
             set_threads(count)
             sweep[str(count)] = summarise(time_calls(
-                lambda: policy.sample(image, torque, num_samples=num_samples, joint_position=q),
+                lambda: policy.sample(image, torque, num_samples=num_samples, **extra),
                 repeats, warmup))
         set_threads(threads)
         out["thread_sweep_batched"] = sweep

@@ -22,7 +22,8 @@ from pact.benchmarks.timing import peak_rss_mb, set_threads, summarise
 
 def synthetic_batch(config, batch_size: int, seed: int) -> dict[str, Any]:
     """A batch shaped like pact.data's: image (B, 3, S, S) in [0, 1], z-scored torque/actions
-    (and z-scored joint positions (B, 7) when the preset has model.joint_position_token)."""
+    (and z-scored joint positions / the scaled torque change (B, 7) when the preset has
+    model.joint_position_token / model.torque_change_token)."""
     import torch
 
     generator = torch.Generator().manual_seed(seed)
@@ -37,6 +38,8 @@ def synthetic_batch(config, batch_size: int, seed: int) -> dict[str, Any]:
     }
     if config.joint_position_token:  # z-scored q_t, as pact.data's batches carry it
         batch["joint_position"] = torch.randn(batch_size, config.action_dim, generator=generator)
+    if config.torque_change_token:  # the scaled torque change, likewise
+        batch["torque_change"] = torch.randn(batch_size, config.torque_dim, generator=generator)
     return batch
 
 

@@ -17,6 +17,9 @@ What happens inside, with the paper's defaults (all ``RuntimeConfig`` fields):
   sample 0 is the control candidate, de-normalised and stored (30 steps) in the ensembler.
   With ``execute_prior_mean`` it gives M + 1: row 0 (the prior-mean chunk) is the candidate and
   rows 1..M drive the signal.
+- At every step a usable tau_ext advances ``observed_torque_change`` (tau_ext minus its 1 s
+  baseline, pact.control.torque_change), which a ``sample_fn`` passes to a policy with
+  model.torque_change_token, as it passes ``observed_joint_position``.
 - Every 12 steps (400 ms) a 12-step segment of ensembled targets is dispatched; the targets
   served until the next dispatch come from that segment.
 - Optionally a result is applied only after its latency (``delay_by_latency``), as a real robot
@@ -53,6 +56,7 @@ from pact.control.input_checks import InputChecks
 from pact.control.profiles import NUM_JOINTS
 from pact.control.runtime_config import RuntimeConfig
 from pact.control.stiffness import AdaptiveStiffness, FixedGains
+from pact.control.torque_change import TorqueChangeFilter
 
 # Event names counted in ``PolicyRuntime.events``; the first group are faults.
 FAULT_EVENTS = (
@@ -150,6 +154,10 @@ class PolicyRuntime:
         self.log: list[StepRecord] = []
         self.latencies_s: list[float] = []
         self.observed_joint_position: np.ndarray | None = None
+        # tau_ext minus its slow baseline, for a policy with model.torque_change_token; the
+        # runtime keeps it at every 30 Hz step (inference reads it only every fourth).
+        self.torque_change_filter = TorqueChangeFilter()
+        self.observed_torque_change: np.ndarray | None = None
         self._ready = False
 
     # ------------------------------------------------------------------ trial lifecycle
@@ -173,6 +181,8 @@ class PolicyRuntime:
         self._redispatch = False  # a fault dropped the segment: dispatch at the next valid step
         self._last_step: int | None = None
         self.input_checks.reset()
+        self.torque_change_filter.reset()
+        self.observed_torque_change = None
         self._sigma_norm = math.nan  # the latest applied result's sigma_norm, for the record
         self._ready = True
 
@@ -203,6 +213,8 @@ class PolicyRuntime:
 
         self._apply_arrived_results(step, record)
         inputs_valid = self._check_inputs(image, external_torque, record)
+        if not any("torque" in name for name in record.faults):  # a usable tau_ext only
+            self._observe_torque_change(external_torque)
 
         if self._inference_due_step is None or step >= self._inference_due_step:
             if not inputs_valid:
@@ -282,6 +294,11 @@ class PolicyRuntime:
         }
 
     # ------------------------------------------------------------------ internals
+    def _observe_torque_change(self, external_torque: np.ndarray | None) -> None:
+        """Advance the torque-change filter with a tau_ext that passed the input checks; a
+        faulty one (no inference this step) leaves the baseline where it was."""
+        self.observed_torque_change = self.torque_change_filter.update(external_torque)
+
     def _fault(self, name: str, record: StepRecord) -> None:
         self.events[name] += 1
         record.faults.append(name)

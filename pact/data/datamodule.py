@@ -6,6 +6,8 @@ One sample is one (episode, t) of a split:
     external_torque  (7,) float32                  z-scored tau_ext at t
     action           (k+1, 7) float32              z-scored joint_target[t : t + k + 1]
     action_is_pad    (k+1,) bool                   True past the episode end (masked from the loss)
+    joint_position   (7,) float32                  z-scored (action stats) measured q_t
+    torque_change    (7,) float32                  high-passed tau_ext at t / torque std
 
 Past the end the chunk repeats the last action, so padded rows are plausible values even before
 the mask removes them. z-scores use the training split's ``stats.json`` (pact.data.stats).
@@ -28,6 +30,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from torch.utils.data import DataLoader, Dataset
 
+from pact.control.torque_change import torque_change
 from pact.data.augment import AugmentConfig, augment_image
 from pact.data.episode_file import DatasetError, EpisodeReader, sha256_file
 from pact.data.manifest import (
@@ -106,6 +109,7 @@ class EpisodeDataset(Dataset):
         self.actions: list[np.ndarray] = []
         self.torques: list[np.ndarray] = []
         self.joint_positions: list[np.ndarray] = []
+        self.torque_changes: list[np.ndarray] = []
         self.frames: list[np.ndarray] | None = [] if cache_in_ram else None
         for entry in self.entries:
             path = self.episode_path(entry)
@@ -128,6 +132,8 @@ class EpisodeDataset(Dataset):
                 self.torques.append(self.stats.normalize_torque(torque).astype(np.float32))
                 self.joint_positions.append(self.stats.normalize_action(
                     reader.array("joint_position")).astype(np.float32))
+                self.torque_changes.append(
+                    (torque_change(torque) / self.stats.torque_std).astype(np.float32))
                 if self.frames is not None:
                     frames = [reader.frame(t) for t in range(reader.length)]
                     self.frames.append(np.stack([resize_image(f, self.image_size) for f in frames]))
@@ -194,6 +200,9 @@ class EpisodeDataset(Dataset):
             "action_is_pad": torch.from_numpy(is_pad),
             # measured q_t, z-scored like the actions (model.joint_position_token reads it)
             "joint_position": torch.from_numpy(self.joint_positions[episode][t].copy()),
+            # tau_ext minus its 1 s causal baseline over the episode so far, / the torque std
+            # (model.torque_change_token reads it; pact.control.torque_change)
+            "torque_change": torch.from_numpy(self.torque_changes[episode][t].copy()),
         }
 
     def __getstate__(self) -> dict[str, Any]:

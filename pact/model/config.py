@@ -95,6 +95,10 @@ class ModelConfig:
             (z-scored with the action statistics), as ACT's qpos input. Off: the paper's policy
             sees only the image and tau_ext (issue 15 lists the missing proprioception as a
             likely cause of the closed-loop gap).
+        torque_change_token: add an encoder token, an MLP of the high-passed tau_ext (tau_ext
+            minus a 1 s causal baseline, pact.control.torque_change; divided by the torque
+            statistics' std), the slow force baseline the expert reads the lead against. Off:
+            the paper's single tau_ext sample (issue 15, cause 2).
     """
 
     name: str = "cvae"
@@ -118,11 +122,12 @@ class ModelConfig:
     rec_reduction: str = "sum_steps"
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
     joint_position_token: bool = False
+    torque_change_token: bool = False
 
     @property
     def context_tokens(self) -> int:
-        """Tokens of H^E: vision, force (and joint position with ``joint_position_token``)."""
-        return 3 if self.joint_position_token else 2
+        """Tokens of H^E: vision, force (, joint position) (, torque change)."""
+        return 2 + int(self.joint_position_token) + int(self.torque_change_token)
 
     def __post_init__(self) -> None:
         _check_choice("kind", self.kind, MODEL_KINDS)

@@ -50,7 +50,8 @@ class EnsemblePolicy:
     def sample(self, image: np.ndarray, torque: np.ndarray, num_samples: int | None = None,
                generator: torch.Generator | None = None,
                joint_position: np.ndarray | None = None,
-               prior_mean_first: bool = False) -> np.ndarray:
+               prior_mean_first: bool = False,
+               torque_change: np.ndarray | None = None) -> np.ndarray:
         """One raw observation -> (N, K+1, d_a): member i's chunk in row i.
 
         ``num_samples`` must be N (controller.num_samples); ``generator`` is unused (the members
@@ -59,7 +60,8 @@ class EnsemblePolicy:
         if num_samples is not None and num_samples != len(self.members):
             raise ValueError(f"controller.num_samples={num_samples}, but this ensemble has "
                              f"{len(self.members)} members (set ensemble.members to match)")
-        chunks = np.stack([m.sample(image, torque, 1, joint_position=joint_position)[0]
+        chunks = np.stack([m.sample(image, torque, 1, joint_position=joint_position,
+                                    torque_change=torque_change)[0]
                            for m in self.members])
         if prior_mean_first:
             chunks = np.concatenate([chunks.mean(axis=0, keepdims=True), chunks])

@@ -186,14 +186,28 @@ class Policy:
         q = np.asarray(joint_positions, dtype=np.float64).reshape(-1, self.config.action_dim)
         return torch.from_numpy(self.stats.normalize_action(q).astype(np.float32)).to(self.device)
 
+    def torque_change_tensor(self, torque_changes: np.ndarray | None) -> torch.Tensor | None:
+        """(N, 7) high-passed tau_ext, N m (pact.control.torque_change) -> divided by the torque
+        std (model.torque_change_token), or None when the policy takes none (then ignored)."""
+        if not self.config.torque_change_token:
+            return None
+        if torque_changes is None:
+            raise ValueError(f"this policy ({self.config.name}) takes the high-passed torque "
+                             "(model.torque_change_token): pass torque_change")
+        change = np.asarray(torque_changes, dtype=np.float64).reshape(-1, self.config.torque_dim)
+        return torch.from_numpy((change / self.stats.torque_std).astype(np.float32)).to(
+            self.device)
+
     def sample(self, image: np.ndarray, torque: np.ndarray, num_samples: int = 10,
                generator: torch.Generator | None = None,
                joint_position: np.ndarray | None = None,
-               prior_mean_first: bool = False) -> np.ndarray:
+               prior_mean_first: bool = False,
+               torque_change: np.ndarray | None = None) -> np.ndarray:
         """One raw observation -> (M, K+1, d_a) normalised chunks sampled from the prior.
 
-        image (H, W, 3) uint8, torque (7,) N m, joint_position (7,) rad (used only by a policy
-        with model.joint_position_token). The encoder runs once; all M latents are decoded in
+        image (H, W, 3) uint8, torque (7,) N m, joint_position (7,) rad and torque_change (7,)
+        N m (each used only by a policy with model.joint_position_token /
+        model.torque_change_token). The encoder runs once; all M latents are decoded in
         one batched pass. The deterministic policy returns M identical chunks.
         ``prior_mean_first`` (controller.execute=prior_mean) prepends the chunk decoded at
         z = mu_p -> (M + 1, K+1, d_a); the M samples use the same generator draws as without it.
@@ -206,7 +220,8 @@ class Policy:
         with torch.inference_mode():
             image_t, torque_t = self.preprocess(image[None], torque[None])
             context = self.net.encode(image_t, torque_t, 0.0,
-                                      self.joint_position_tensor(joint_position))
+                                      self.joint_position_tensor(joint_position),
+                                      self.torque_change_tensor(torque_change))
             noise = None
             rows = num_samples + int(prior_mean_first)
             if self.is_stochastic:
@@ -224,13 +239,15 @@ class Policy:
     def predict_prior_posterior(self, images: np.ndarray, torques: np.ndarray,
                                 actions: np.ndarray, is_pad: np.ndarray | None = None,
                                 actions_normalized: bool = False, batch_size: int = 64,
-                                joint_positions: np.ndarray | None = None
+                                joint_positions: np.ndarray | None = None,
+                                torque_changes: np.ndarray | None = None
                                 ) -> dict[str, np.ndarray]:
         """Prior and posterior Gaussians for the latent-variance analysis (paper Fig. z_all).
 
         images (N, H, W, 3) uint8, torques (N, 7) N m, actions (N, K+1, d_a) joint targets in
         rad (or already z-scored with ``actions_normalized``), is_pad (N, K+1) bool,
-        joint_positions (N, 7) rad (model.joint_position_token only).
+        joint_positions (N, 7) rad (model.joint_position_token only), torque_changes (N, 7)
+        N m (model.torque_change_token only).
         Returns prior_mu, prior_logvar, posterior_mu, posterior_logvar, each (N, d_z).
         """
         if not self.is_stochastic:
@@ -254,7 +271,9 @@ class Policy:
                 image_t, torque_t = self.preprocess(images[window], torques[window])
                 q_t = self.joint_position_tensor(
                     None if joint_positions is None else np.asarray(joint_positions)[window])
-                context = self.net.encode(image_t, torque_t, 0.0, q_t)
+                change_t = self.torque_change_tensor(
+                    None if torque_changes is None else np.asarray(torque_changes)[window])
+                context = self.net.encode(image_t, torque_t, 0.0, q_t, change_t)
                 action_t = torch.from_numpy(actions[window].astype(np.float32)).to(self.device)
                 pad_t = torch.from_numpy(is_pad[window]).to(self.device)
                 outputs = (*self.net.prior_distribution(context),

@@ -84,7 +84,10 @@ class ObservationEncoder(nn.Module):
         # The same MLP form for q (model.joint_position_token): ACT's proprioception input.
         self.joint_encoder = (TorqueEncoder(config.action_dim, config.d_model)
                               if config.joint_position_token else None)
-        # vision, force (, joint position)
+        # And for the high-passed torque (model.torque_change_token): the slow-baseline cue.
+        self.torque_change_encoder = (TorqueEncoder(config.torque_dim, config.d_model)
+                                      if config.torque_change_token else None)
+        # vision, force (, joint position) (, torque change)
         self.token_type = nn.Parameter(torch.randn(config.context_tokens, config.d_model) * 0.02)
         self.fusion = _encoder_stack(config.d_model, config.n_heads, config.dim_feedforward,
                                      config.dropout, config.n_encoder_layers)
@@ -100,9 +103,10 @@ class ObservationEncoder(nn.Module):
         return feature
 
     def forward(self, image: torch.Tensor, external_torque: torch.Tensor,
-                curriculum_scale: float = 0.0, joint_position: torch.Tensor | None = None
-                ) -> torch.Tensor:
-        """-> H^E (B, n, d); joint_position (B, 7) z-scored, required iff the token is on."""
+                curriculum_scale: float = 0.0, joint_position: torch.Tensor | None = None,
+                torque_change: torch.Tensor | None = None) -> torch.Tensor:
+        """-> H^E (B, n, d); joint_position (B, 7) z-scored and torque_change (B, 7) scaled by
+        the torque std, each required iff its token is on."""
         parts = [self.vision_proj(self.vision_feature(image, curriculum_scale)),
                  self.torque_encoder(external_torque)]
         if self.joint_encoder is not None:
@@ -110,6 +114,11 @@ class ObservationEncoder(nn.Module):
                 raise ValueError("model.joint_position_token: the policy needs the measured "
                                  "joint positions (joint_position)")
             parts.append(self.joint_encoder(joint_position))
+        if self.torque_change_encoder is not None:
+            if torque_change is None:
+                raise ValueError("model.torque_change_token: the policy needs the high-passed "
+                                 "torque (torque_change)")
+            parts.append(self.torque_change_encoder(torque_change))
         tokens = torch.stack(parts, dim=1) + self.token_type  # X_t (B, n, d)
         return self.fusion(tokens)
 
@@ -202,15 +211,23 @@ class PolicyNet(nn.Module):
         return self.config.is_cvae
 
     def encode(self, image: torch.Tensor, external_torque: torch.Tensor,
-               curriculum_scale: float = 0.0, joint_position: torch.Tensor | None = None
-               ) -> torch.Tensor:
+               curriculum_scale: float = 0.0, joint_position: torch.Tensor | None = None,
+               torque_change: torch.Tensor | None = None) -> torch.Tensor:
         """image (B, 3, S, S) in [0, 1], torque (B, 7) z-scored (, joint_position (B, 7)
-        z-scored) -> H^E (B, n, d), n = config.context_tokens.
+        z-scored) (, torque_change (B, 7) / torque std) -> H^E (B, n, d), n =
+        config.context_tokens.
 
         The curriculum only ever corrupts in training mode: evaluation sees scale 0.
         """
         scale = curriculum_scale if self.training else 0.0
-        return self.encoder(image, external_torque, scale, joint_position)
+        return self.encoder(image, external_torque, scale, joint_position, torque_change)
+
+    def encode_batch(self, batch: dict[str, torch.Tensor], curriculum_scale: float = 0.0
+                     ) -> torch.Tensor:
+        """``encode`` of a pact.data batch (image, external_torque, joint_position,
+        torque_change; the last two read only by a policy with their token)."""
+        return self.encode(batch["image"], batch["external_torque"], curriculum_scale,
+                           batch.get("joint_position"), batch.get("torque_change"))
 
     def decode(self, context: torch.Tensor, z: torch.Tensor | None = None) -> torch.Tensor:
         """H^E (B, 2, d) and z (B, d_z) (CVAE) or None (deterministic) -> (B, K+1, d_a)."""
@@ -264,8 +281,7 @@ class PolicyNet(nn.Module):
         reparameterisation eps (training resumes bit-exactly); the posterior mean is used in eval.
         ``kl_weight`` overrides beta (the KL warm-up); None means ``config.beta``.
         """
-        context = self.encode(batch["image"], batch["external_torque"], curriculum_scale,
-                              batch.get("joint_position"))
+        context = self.encode_batch(batch, curriculum_scale)
         action, is_pad = batch["action"], batch["action_is_pad"]
         if not self.is_cvae:
             rec = masked_l1(self.decode(context), action, is_pad, self.config.rec_reduction)

@@ -10,6 +10,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from pact.control.torque_change import torque_change
 from sim.task import Phase
 
 
@@ -60,8 +61,7 @@ def latent_variance(policy: ReportPolicy, record: dict[str, np.ndarray], name: s
     length = len(record["joint_target"])
     steps = np.arange(0, length, max(1, int(stride)))
     actions, is_pad = action_chunks(np.asarray(record["joint_target"]), steps, policy.chunk_size)
-    extra = ({"joint_positions": np.asarray(record["joint_position"])[steps]}
-             if _takes_joint_position(policy) else {})
+    extra = {f"{key}s": value[steps] for key, value in _extra_inputs(policy, record).items()}
     out = policy.predict_prior_posterior(record["image"][steps], record["external_torque"][steps],
                                          actions, is_pad, **extra)
     return LatentVariance(
@@ -73,9 +73,17 @@ def latent_variance(policy: ReportPolicy, record: dict[str, np.ndarray], name: s
     )
 
 
-def _takes_joint_position(policy: ReportPolicy) -> bool:
-    """A policy trained with model.joint_position_token (it then needs the measured q)."""
-    return bool(getattr(getattr(policy, "config", None), "joint_position_token", False))
+def _extra_inputs(policy: ReportPolicy, record: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The inputs beyond image and tau_ext that this policy's tokens read, over the whole
+    record: joint_position (T, 7) rad (model.joint_position_token), torque_change (T, 7) N m
+    (model.torque_change_token, computed from the record's tau_ext as the loop does)."""
+    config = getattr(policy, "config", None)
+    extra = {}
+    if getattr(config, "joint_position_token", False):
+        extra["joint_position"] = np.asarray(record["joint_position"])
+    if getattr(config, "torque_change_token", False):
+        extra["torque_change"] = torque_change(np.asarray(record["external_torque"]))
+    return extra
 
 
 def phase_onset(phase: np.ndarray, which: Phase) -> int | None:
@@ -101,11 +109,11 @@ def sampled_chunks(policy: ReportPolicy, record: dict[str, np.ndarray], name: st
     generator = torch.Generator().manual_seed(int(seed))
     length = len(record["joint_target"])
     starts = np.arange(0, length, max(1, int(every)))
+    extra = _extra_inputs(policy, record)
     chunks = np.stack([
         policy.sample(record["image"][t], np.asarray(record["external_torque"][t]),
                       num_samples=num_samples, generator=generator,
-                      **({"joint_position": np.asarray(record["joint_position"][t])}
-                         if _takes_joint_position(policy) else {}))
+                      **{key: value[t] for key, value in extra.items()})
         for t in starts
     ])
     ground_truth = policy.stats.normalize_action(np.asarray(record["joint_target"], np.float64))

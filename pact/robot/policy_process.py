@@ -88,9 +88,10 @@ class RemotePolicy:
         return pickle.loads(_read_exact(self._fd, size, deadline))
 
     def sample(self, image: np.ndarray, torque: np.ndarray,
-               joint_position: np.ndarray | None = None) -> np.ndarray:
-        """(H, W, 3) uint8, (7,) N m, (7,) rad -> (M, k+1, d_a) normalised chunks
-        (PolicyUnavailable)."""
+               joint_position: np.ndarray | None = None,
+               torque_change: np.ndarray | None = None) -> np.ndarray:
+        """(H, W, 3) uint8, (7,) N m, (7,) rad, (7,) N m (the torque change) -> (M, k+1, d_a)
+        normalised chunks (PolicyUnavailable)."""
         deadline = time.monotonic() + self.timeout_s
         try:
             while self._pending:  # drop answers to requests that came too late
@@ -98,7 +99,9 @@ class RemotePolicy:
                 self._pending -= 1
             _write(self.process.stdin, ("sample", np.asarray(image), np.asarray(torque),
                                         None if joint_position is None
-                                        else np.asarray(joint_position)))
+                                        else np.asarray(joint_position),
+                                        None if torque_change is None
+                                        else np.asarray(torque_change)))
             self._pending += 1
             answer = self._receive(deadline)
             self._pending -= 1
@@ -148,10 +151,12 @@ def main(argv: list[str]) -> None:
         header = stdin.read(_HEADER.size)
         if len(header) < _HEADER.size:
             return
-        _, image, torque, joint_position = pickle.loads(stdin.read(_HEADER.unpack(header)[0]))
+        _, image, torque, joint_position, torque_change = pickle.loads(
+            stdin.read(_HEADER.unpack(header)[0]))
         try:
             answer: Any = policy.sample(image, torque, num_samples=num_samples,
                                         generator=generator, joint_position=joint_position,
+                                        torque_change=torque_change,
                                         prior_mean_first=prior_mean_first)
         except Exception as err:  # the bridge counts it as a fault and goes on
             answer = f"{type(err).__name__}: {err}"

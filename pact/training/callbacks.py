@@ -65,8 +65,7 @@ class SampledChunkPlotCallback(pl.Callback):
         example, self._example = self._example, None
         net = pl_module.net
         with torch.no_grad():
-            context = net.encode(example["image"], example["external_torque"], 0.0,
-                                 example.get("joint_position"))
+            context = net.encode_batch(example)
             samples = net.sample_chunks(context, self.num_samples)[0].float().cpu().numpy()
         figure = plot_sampled_chunks(samples, example["action"][0].float().cpu().numpy(),
                                      example["action_is_pad"][0].cpu().numpy(), self.max_joints,

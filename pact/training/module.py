@@ -101,8 +101,7 @@ class PolicyModule(pl.LightningModule):
         metrics = {"val/loss": out["loss"], "val/rec": out["rec"], "val/kl": out["kl"]}
         if self.net.is_cvae:
             # What inference sees: the decoder fed the prior mean instead of the posterior.
-            context = self.net.encode(batch["image"], batch["external_torque"], 0.0,
-                                      batch.get("joint_position"))
+            context = self.net.encode_batch(batch)
             mu_p, _ = self.net.prior_distribution(context)
             metrics["val/rec_prior_mean"] = masked_l1(
                 self.net.decode(context, mu_p), batch["action"], batch["action_is_pad"],

@@ -134,3 +134,38 @@ def test_harness_v2_turns_the_frozen_frame_detector_on():
     for controller in ("fixed_low", "adaptive"):
         overrides = ["preset=smoke", "harness=v2", f"controller={controller}"]
         assert _composed(overrides).controller.safety.frozen_image_steps == 5
+
+
+def test_policy_agent_feeds_the_policy_what_its_runtime_observed_at_the_step():
+    """The eval's sample_fn passes the step's measured q and torque change (model tokens)."""
+    from omegaconf import OmegaConf
+
+    from pact.control.torque_change import torque_change
+    from pact.trials import policy_agent
+
+    seen: list[dict] = []
+
+    class _Policy:
+        def sample(self, image, torque, num_samples, generator, joint_position=None,
+                   torque_change=None, prior_mean_first=False):
+            seen.append({"q": joint_position, "change": torque_change})
+            return np.zeros((num_samples, 100, 7))
+
+        def denormalize(self, chunk):
+            return chunk
+
+    controller = OmegaConf.to_container(_composed(["preset=smoke"]).controller, resolve=True)
+    settings = {"controller": controller, "calibration": None, "faults": {},
+                "delay_by_latency": False}
+    agent = policy_agent(_Policy(), 3, settings, np.full(7, -3.0), np.full(7, 3.0))
+    torques = np.random.default_rng(2).normal(0.0, 1.0, size=(9, 7))
+    agent.reset({"joint_position": np.zeros(7)})
+    for step, tau in enumerate(torques):
+        image = np.full((8, 8, 3), 100 + step, dtype=np.uint8)  # a live camera: not frozen
+        agent.act(step, {"image": image, "external_torque": tau,
+                         "joint_position": np.full(7, 0.1 * step)})
+    every = int(controller["inference_every"])
+    assert len(seen) == len(range(0, 9, every))
+    for call, step in zip(seen, range(0, 9, every), strict=True):
+        np.testing.assert_allclose(call["q"], np.full(7, 0.1 * step))
+        np.testing.assert_allclose(call["change"], torque_change(torques)[step])

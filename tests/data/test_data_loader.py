@@ -11,6 +11,7 @@ from data_test_utils import make_cfg
 from omegaconf import OmegaConf
 
 from pact.collect import collect
+from pact.control.torque_change import torque_change
 from pact.data.augment import AugmentConfig
 from pact.data.datamodule import EpisodeDataModule, EpisodeDataset
 from pact.data.episode_file import DatasetError, load_episode
@@ -58,6 +59,12 @@ def test_values_are_z_scored_and_padded_at_the_end(store: Path) -> None:
         sample["image"].numpy(), image_to_chw_float(resize_image(record["image"][t], SIZE))
     )
     assert not dataset[30]["action_is_pad"].any()  # first step of the episode: nothing padded
+    # the high-passed torque over the episode so far, as the loop's filter computes it
+    np.testing.assert_allclose(
+        sample["torque_change"].numpy(),
+        torque_change(record["external_torque"])[t] / stats.torque_std, rtol=1e-5, atol=1e-5,
+    )
+    assert not dataset[30]["torque_change"].any()  # an episode's first step: no change yet
 
 
 def test_training_stats_normalise_train_actions_to_zero_mean(store: Path) -> None:

@@ -179,3 +179,16 @@ def test_load_errors_name_the_file(tmp_path):
     (out / "config.json").write_text(json.dumps(raw))
     with pytest.raises(ValueError, match="config.json: unknown keys \\['colour'\\]"):
         load_policy(out)
+
+
+def test_policy_sample_scales_the_torque_change_by_the_torque_std():
+    config = tiny_config("deterministic", torque_change_token=True)
+    policy = Policy(PolicyNet(config).eval(), fake_stats(config))
+    change = np.linspace(-2.0, 2.0, 7)
+    np.testing.assert_allclose(policy.torque_change_tensor(change[None]).numpy()[0],
+                               change / policy.stats.torque_std, rtol=1e-6)
+    image = np.zeros((20, 20, 3), dtype=np.uint8)
+    chunk = policy.sample(image, np.zeros(7), 1, torque_change=change)
+    assert chunk.shape == (1, config.chunk_size, config.action_dim)
+    with pytest.raises(ValueError, match="torque_change_token"):
+        policy.sample(image, np.zeros(7), 1)

@@ -234,3 +234,25 @@ def test_joint_position_token_off_ignores_q_and_keeps_the_papers_parameters():
     paper.eval()
     with_q = paper.encode(batch["image"], batch["external_torque"], 0.0, torch.randn(2, 3))
     assert torch.equal(with_q, paper.encode(batch["image"], batch["external_torque"]))
+
+
+# -- model.torque_change_token ----------------------------------------------------------------
+@pytest.mark.parametrize("joint_position_token", [False, True])
+def test_torque_change_token_is_one_more_context_token_the_output_depends_on(
+        joint_position_token):
+    config = tiny_config("cvae", torque_change_token=True,
+                         joint_position_token=joint_position_token)
+    net = PolicyNet(config).eval()
+    batch = random_batch(config, batch=3)
+    q = torch.randn(3, config.action_dim) if joint_position_token else None
+    change = torch.randn(3, config.torque_dim)
+    context = net.encode(batch["image"], batch["external_torque"], 0.0, q, change)
+    assert context.shape == (3, 3 + int(joint_position_token), config.d_model)
+    moved = net.encode(batch["image"], batch["external_torque"], 0.0, q, change + 1.0)
+    assert not torch.allclose(context, moved)
+    full = {**batch, "torque_change": change, **({"joint_position": q} if q is not None else {})}
+    assert torch.isfinite(net.compute_loss(full)["loss"])
+    torch.testing.assert_close(net.encode_batch(full), context)
+    with pytest.raises(ValueError, match="torque_change_token"):
+        net.encode(batch["image"], batch["external_torque"], 0.0, q)
+
