@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from pact.reporting.figures import plt, save_figure
-from pact.reporting.stats import wilson_interval
+from pact.reporting.stats import format_interval, wilson_interval
 from pact.results import mcnemar_exact, paired_discordance
 
 CONDITION_KEY = "exp"  # the swept key naming the condition (+exp=...)
@@ -40,6 +40,61 @@ def paired_tests(runs: list, swept: list[str], reference: str) -> dict[str, dict
                            "only_this": only_run, "pairs": pairs,
                            "p": mcnemar_exact(only_ref, only_run)}
     return tests
+
+
+def pooled_by_condition(runs: list, tests: dict[str, dict[str, Any]]
+                        ) -> dict[str, dict[str, Any]]:
+    """{condition: successes, trials, rate, wilson95, and the paired test pooled over its runs}.
+
+    Pooling sums each run's discordant pairs against its own reference run (the same partner
+    population, the same seeds), so the pooled exact McNemar test counts every trial pair once;
+    None for the reference condition itself.
+    """
+    pooled: dict[str, dict[str, Any]] = {}
+    for run in runs:
+        condition = str(run.overrides.get(CONDITION_KEY, run.name))
+        entry = pooled.setdefault(condition, {"successes": 0, "trials": 0, "runs": 0,
+                                              "paired": None})
+        entry["successes"] += run.summary.total.successes
+        entry["trials"] += run.summary.total.trials
+        entry["runs"] += 1
+        test = tests.get(run.name)
+        if test is not None:
+            paired = entry["paired"] or {"only_reference": 0, "only_this": 0, "pairs": 0}
+            for key in paired:
+                paired[key] += test[key]
+            entry["paired"] = paired
+    for entry in pooled.values():
+        entry["rate"] = entry["successes"] / entry["trials"] if entry["trials"] else float("nan")
+        entry["wilson95"] = list(wilson_interval(entry["successes"], entry["trials"]))
+        if entry["paired"] is not None:
+            entry["paired"]["p"] = mcnemar_exact(entry["paired"]["only_reference"],
+                                                 entry["paired"]["only_this"])
+    return pooled
+
+
+def condition_matrix(runs: list, x_key: str, tests: dict[str, dict[str, Any]]
+                     ) -> tuple[list[str], list[list[str]]]:
+    """(columns, rows) of one row per condition, one column per value of ``x_key`` (the partner
+    population): successes / trials and the paired test against the reference, then pooled."""
+    xs = list(dict.fromkeys(str(r.overrides.get(x_key)) for r in runs))
+    cells: dict[str, dict[str, str]] = defaultdict(dict)
+    for run in runs:
+        total = run.summary.total
+        text = f"{total.successes}/{total.trials}"
+        if run.name in tests:
+            text += f" ({paired_text(tests[run.name])})"
+        cells[str(run.overrides.get(CONDITION_KEY, run.name))][str(run.overrides.get(x_key))] = text
+    pooled = pooled_by_condition(runs, tests)
+    rows = []
+    for condition, by_x in cells.items():
+        entry = pooled[condition]
+        text = (f"{entry['successes']}/{entry['trials']} = {entry['rate']:.2f} "
+                f"{format_interval(entry['wilson95'])}")
+        if entry["paired"] is not None:
+            text += f" ({paired_text(entry['paired'])})"
+        rows.append([condition, *(by_x.get(x, "-") for x in xs), text])
+    return [CONDITION_KEY, *xs, "pooled (Wilson 95 %; only this / only reference, McNemar p)"], rows
 
 
 def paired_text(test: dict[str, Any] | None) -> str:

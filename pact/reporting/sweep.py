@@ -146,8 +146,10 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
                      *([comparison.paired_text(tests.get(r.name))] if tests else [])])
     plot_path = plot_sweep(done, swept, out_dir / "sweep.png")
     others = [k for k in swept if k != comparison.CONDITION_KEY]
+    by_condition = comparison.CONDITION_KEY in swept and len(others) == 1
     grouped = (comparison.plot_grouped(done, others[0], out_dir / "sweep_by_condition.png")
-               if comparison.CONDITION_KEY in swept and len(others) == 1 else None)
+               if by_condition else None)
+    matrix = comparison.condition_matrix(done, others[0], tests) if by_condition else None
 
     text = [f"# Sweep report: `{sweep_dir}`", "",
             f"{len(done)} of {len(runs)} jobs have results.", ""]
@@ -162,6 +164,9 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
              f"![success and peak torque against each swept key]({plot_path.name})", "",
              *([f"![success against {others[0]}, per condition]({grouped.name})", ""]
                if grouped else []),
+             *([f"Each condition against {others[0]}, then pooled over it (the pooled test "
+                "sums each run's discordant pairs with its own reference run):", "",
+                render_table(*matrix), ""] if matrix else []),
              *([f"Paired tests: each run against the `{reference}` run with the same "
                 f"{', '.join(others) or 'settings'}, trial for trial by partner seed (exact "
                 "McNemar on the discordant pairs).", ""] if tests else []),
@@ -183,6 +188,7 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
                   "paired_vs_reference": tests.get(r.name),
                   "config_hash": r.run.data.get("config_hash"), "commit": r.run.data.get("commit")}
                  for r in done],
+        "by_condition": comparison.pooled_by_condition(done, tests),
         "failed": failed,
         "commit": git_commit(),
     })

@@ -112,3 +112,14 @@ def test_sweep_report_pairs_every_condition_with_the_reference_per_population(tm
     assert paired["v2/force"]["reference"] == "v2/proposed_closed_loop"
     latency = {r["name"]: r["median_inference_latency_ms"] for r in summary["runs"]}
     assert latency["gentle/proposed_closed_loop"] == 31.0
+    # the per-condition matrix: one column per population, then pooled over them
+    matrix = {row["exp"]: row for row in find_table(report.read_text(), "exp", ["v2", "gentle"])}
+    pooled = "pooled (Wilson 95 %; only this / only reference, McNemar p)"
+    assert matrix["force"]["v2"] == "4/10 (2 / 6, p = 0.289)"
+    assert matrix["force"]["gentle"] == "4/10 (0 / 0, p = 1)"
+    assert matrix["force"][pooled] == "8/20 = 0.40 [0.22, 0.61] (2 / 6, p = 0.289)"
+    assert matrix["proposed_closed_loop"][pooled] == "12/20 = 0.60 [0.39, 0.78]"
+    by_condition = summary["by_condition"]
+    assert by_condition["force"]["paired"] == {"only_reference": 6, "only_this": 2, "pairs": 20,
+                                               "p": pytest.approx(0.2890625)}
+    assert by_condition["proposed_closed_loop"]["paired"] is None
