@@ -11,6 +11,9 @@ import numpy as np
 from pact.control.profiles import NUM_JOINTS
 from pact.control.runtime_config import RuntimeConfig
 
+# The faults of the torque input: a step with one of them has no usable tau_ext.
+TORQUE_FAULTS = ("missing_torque", "nonfinite_torque", "torque_out_of_range")
+
 
 class InputChecks:
     """Torque: missing, non-finite, beyond the plausible range. Image: missing, non-finite,

@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 
 from pact.control.ensemble import TemporalEnsembler
-from pact.control.input_checks import InputChecks
+from pact.control.input_checks import TORQUE_FAULTS, InputChecks
 from pact.control.profiles import NUM_JOINTS
 from pact.control.runtime_config import RuntimeConfig
 from pact.control.stiffness import AdaptiveStiffness, FixedGains
@@ -60,9 +60,7 @@ from pact.control.torque_change import TorqueChangeFilter
 
 # Event names counted in ``PolicyRuntime.events``; the first group are faults.
 FAULT_EVENTS = (
-    "missing_torque",
-    "nonfinite_torque",
-    "torque_out_of_range",
+    *TORQUE_FAULTS,
     "missing_image",
     "nonfinite_image",
     "black_image",
@@ -213,8 +211,9 @@ class PolicyRuntime:
 
         self._apply_arrived_results(step, record)
         inputs_valid = self._check_inputs(image, external_torque, record)
-        if not any("torque" in name for name in record.faults):  # a usable tau_ext only
-            self._observe_torque_change(external_torque)
+        if not set(record.faults) & set(TORQUE_FAULTS):
+            # a usable tau_ext advances the baseline; a faulty one leaves it where it was
+            self.observed_torque_change = self.torque_change_filter.update(external_torque)
 
         if self._inference_due_step is None or step >= self._inference_due_step:
             if not inputs_valid:
@@ -294,11 +293,6 @@ class PolicyRuntime:
         }
 
     # ------------------------------------------------------------------ internals
-    def _observe_torque_change(self, external_torque: np.ndarray | None) -> None:
-        """Advance the torque-change filter with a tau_ext that passed the input checks; a
-        faulty one (no inference this step) leaves the baseline where it was."""
-        self.observed_torque_change = self.torque_change_filter.update(external_torque)
-
     def _fault(self, name: str, record: StepRecord) -> None:
         self.events[name] += 1
         record.faults.append(name)

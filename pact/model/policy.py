@@ -175,28 +175,31 @@ class Policy:
         torque = torch.from_numpy(self.stats.normalize_torque(torques).astype(np.float32))
         return image, torque.to(self.device)
 
+    def _token_input(self, values: np.ndarray | None, enabled: bool, option: str, what: str,
+                     dim: int, scale) -> torch.Tensor | None:
+        """Raw (N, dim) values of an optional encoder token -> ``scale(values)`` as float32 on
+        the policy's device; None when the policy has no such token (``values`` is ignored)."""
+        if not enabled:
+            return None
+        if values is None:
+            raise ValueError(f"this policy ({self.config.name}) takes {what} "
+                             f"(model.{option}_token): pass {option}")
+        raw = np.asarray(values, dtype=np.float64).reshape(-1, dim)
+        return torch.from_numpy(scale(raw).astype(np.float32)).to(self.device)
+
     def joint_position_tensor(self, joint_positions: np.ndarray | None) -> torch.Tensor | None:
         """(N, 7) rad -> z-scored with the action statistics (model.joint_position_token), or
         None when the policy takes no joint positions (then they are ignored)."""
-        if not self.config.joint_position_token:
-            return None
-        if joint_positions is None:
-            raise ValueError(f"this policy ({self.config.name}) takes the measured joint "
-                             "positions (model.joint_position_token): pass joint_position")
-        q = np.asarray(joint_positions, dtype=np.float64).reshape(-1, self.config.action_dim)
-        return torch.from_numpy(self.stats.normalize_action(q).astype(np.float32)).to(self.device)
+        return self._token_input(joint_positions, self.config.joint_position_token,
+                                 "joint_position", "the measured joint positions",
+                                 self.config.action_dim, self.stats.normalize_action)
 
     def torque_change_tensor(self, torque_changes: np.ndarray | None) -> torch.Tensor | None:
         """(N, 7) high-passed tau_ext, N m (pact.control.torque_change) -> divided by the torque
         std (model.torque_change_token), or None when the policy takes none (then ignored)."""
-        if not self.config.torque_change_token:
-            return None
-        if torque_changes is None:
-            raise ValueError(f"this policy ({self.config.name}) takes the high-passed torque "
-                             "(model.torque_change_token): pass torque_change")
-        change = np.asarray(torque_changes, dtype=np.float64).reshape(-1, self.config.torque_dim)
-        return torch.from_numpy((change / self.stats.torque_std).astype(np.float32)).to(
-            self.device)
+        return self._token_input(torque_changes, self.config.torque_change_token,
+                                 "torque_change", "the high-passed torque",
+                                 self.config.torque_dim, lambda x: x / self.stats.torque_std)
 
     def sample(self, image: np.ndarray, torque: np.ndarray, num_samples: int = 10,
                generator: torch.Generator | None = None,

@@ -73,10 +73,11 @@ def pooled_by_condition(runs: list, tests: dict[str, dict[str, Any]]
     return pooled
 
 
-def condition_matrix(runs: list, x_key: str, tests: dict[str, dict[str, Any]]
-                     ) -> tuple[list[str], list[list[str]]]:
+def condition_matrix(runs: list, x_key: str, tests: dict[str, dict[str, Any]],
+                     pooled: dict[str, dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
     """(columns, rows) of one row per condition, one column per value of ``x_key`` (the partner
-    population): successes / trials and the paired test against the reference, then pooled."""
+    population): successes / trials and the paired test against the reference, then the
+    condition's ``pooled_by_condition`` entry."""
     xs = list(dict.fromkeys(str(r.overrides.get(x_key)) for r in runs))
     cells: dict[str, dict[str, str]] = defaultdict(dict)
     for run in runs:
@@ -85,7 +86,6 @@ def condition_matrix(runs: list, x_key: str, tests: dict[str, dict[str, Any]]
         if run.name in tests:
             text += f" ({paired_text(tests[run.name])})"
         cells[str(run.overrides.get(CONDITION_KEY, run.name))][str(run.overrides.get(x_key))] = text
-    pooled = pooled_by_condition(runs, tests)
     rows = []
     for condition, by_x in cells.items():
         entry = pooled[condition]

@@ -149,7 +149,8 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
     by_condition = comparison.CONDITION_KEY in swept and len(others) == 1
     grouped = (comparison.plot_grouped(done, others[0], out_dir / "sweep_by_condition.png")
                if by_condition else None)
-    matrix = comparison.condition_matrix(done, others[0], tests) if by_condition else None
+    pooled = comparison.pooled_by_condition(done, tests)
+    matrix = comparison.condition_matrix(done, others[0], tests, pooled) if by_condition else None
 
     text = [f"# Sweep report: `{sweep_dir}`", "",
             f"{len(done)} of {len(runs)} jobs have results.", ""]
@@ -188,7 +189,7 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
                   "paired_vs_reference": tests.get(r.name),
                   "config_hash": r.run.data.get("config_hash"), "commit": r.run.data.get("commit")}
                  for r in done],
-        "by_condition": comparison.pooled_by_condition(done, tests),
+        "by_condition": pooled,
         "failed": failed,
         "commit": git_commit(),
     })
