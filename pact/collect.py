@@ -11,6 +11,8 @@ What a run guarantees:
   (pact.data.episode_file) and the manifest holds no timings.
 - Only successful expert trials become demonstrations: a failed trial is re-run with its next
   attempt seed (up to ``data.max_reseeds`` times) and every failure is listed in the manifest.
+- ``data.dagger.policy=<dir>`` records DAgger rollouts instead (pact.dagger): the policy drives,
+  the expert labels, fresh partner seeds per round, and every rollout is kept with its outcome.
 - Resumable and atomic, and it never silently overwrites data (pact.data.store holds the store
   while a run adds to it): an interrupt loses at most the episodes in progress, a re-run
   collects only what is missing (a deleted episode comes back byte-identical) and writes nothing
@@ -100,6 +102,9 @@ class EpisodeJob:
     image_codec: str
     jpeg_quality: int
     png_compression: int
+    seed_key: str = ""  # the name trial seeds derive from (default: the plan's stiffness)
+    trial_options: dict = field(default_factory=dict)  # extra keyword arguments of trial_fn
+    keep_failures: bool = False  # DAgger: the first attempt is kept whatever its outcome
     parent_pid: int = field(default_factory=os.getpid)
 
 
@@ -120,7 +125,8 @@ def record_episode(job: EpisodeJob) -> EpisodeResult:
     failures: list[dict[str, Any]] = []
     wall_clock: dict[str, Any] = {}
     for attempt in range(job.max_reseeds + 1):
-        seed = trial_seed(job.base_seed, plan.stiffness, plan.direction, plan.trial_index, attempt)
+        seed = trial_seed(job.base_seed, job.seed_key or plan.stiffness, plan.direction,
+                          plan.trial_index, attempt)
         record, meta = trial_fn(
             sim_cfg=job.sim_cfg,
             human_cfg=job.human_cfg,
@@ -130,10 +136,11 @@ def record_episode(job: EpisodeJob) -> EpisodeResult:
             controller=job.controller,
             record=True,
             render=True,
+            **job.trial_options,
         )
         wall_clock[str(seed)] = {k: v for k, v in meta.items() if is_wall_clock_key(k)}
         meta = {k: v for k, v in meta.items() if not is_wall_clock_key(k)}
-        if bool(meta.get("success")):
+        if bool(meta.get("success")) or job.keep_failures:
             break
         failures.append({"seed": seed, "reason": str(meta.get("failure_reason") or "unknown")})
     else:
@@ -156,8 +163,8 @@ def record_episode(job: EpisodeJob) -> EpisodeResult:
         "stiffness_profile": plan.stiffness,  # run_trial only sees gains, not the profile's name
         "seed": seed,
         "human_model": str(meta.get("human_model", "unknown")),
-        "success": True,
-        "failure_reason": None,
+        "success": bool(meta.get("success")),  # always True for the expert's demonstrations
+        "failure_reason": meta.get("failure_reason"),
         "length": length,
         "trial_index": plan.trial_index,
         "split": plan.split,
@@ -234,13 +241,22 @@ def collect(cfg: DictConfig) -> Path:
     store = store_dir_of(cfg)
     repair = bool(data.get("repair", False))
 
+    dagger = collection_cfg["data"].get("dagger")
+    trial_fn = str(data.trial_fn)
+    options: dict[str, Any] = {}
+    if dagger is not None:  # pact.dagger: the policy drives, the expert labels
+        from pact.dagger import TRIAL_FN, dagger_profile_key
+
+        trial_fn = TRIAL_FN
+        options = {"dagger": {**dagger, "policy": str(Path(data.dagger.policy).resolve())}}
+
     with open_store(store, plans, str(data.name), config_hash, collection_cfg, repair) as txn:
         pending = txn.pending
         jobs = [
             EpisodeJob(
                 plan=plan,
                 store_dir=str(store),
-                trial_fn=str(data.trial_fn),
+                trial_fn=trial_fn,
                 controller=str(data.controller),
                 sim_cfg=collection_cfg["sim"],
                 human_cfg=collection_cfg["human"],
@@ -252,6 +268,10 @@ def collect(cfg: DictConfig) -> Path:
                 image_codec=str(data.image_codec),
                 jpeg_quality=int(data.jpeg_quality),
                 png_compression=int(data.png_compression),
+                seed_key=(dagger_profile_key(plan.stiffness, dagger["round"])
+                          if dagger is not None else ""),
+                trial_options=options,
+                keep_failures=dagger is not None,
             )
             for plan in pending
         ]

@@ -24,6 +24,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from pact.bench_config import BenchConfig
 from pact.control.config import (
     AdaptiveControllerConfig,
     ControllerConfig,
@@ -38,7 +39,6 @@ from pact.model.config import EnsembleConfig, ModelConfig
 from pact.robot.config import RobotBridgeConfig
 from pact.schema import (
     LOGGER_KINDS,
-    BenchConfig,
     CalibrateConfig,
     DataConfig,
     EvalConfig,

@@ -1,7 +1,8 @@
-"""The typed config sections of the stages: paths, logger, eval, data, trainer, calibrate, report,
-pipeline and bench. Plain dataclasses (no Hydra); ``pact.config`` assembles them with the model
-(``pact/model/config.py``) and controller (``pact/control/config.py``) sections into the root
-schema and registers it in Hydra's ConfigStore.
+"""The typed config sections of the stages: paths, logger, eval, data, trainer, calibrate, report
+and pipeline (bench: ``pact.bench_config``). Plain dataclasses (no Hydra); ``pact.config``
+assembles them with the model (``pact/model/config.py``) and controller
+(``pact/control/config.py``) sections into the root schema and registers it in Hydra's
+ConfigStore.
 
 These dataclasses are the defaults: a ``conf/<group>/*.yaml`` file only selects or overrides. A
 misspelt key or a wrong type fails while composing (Hydra names the key); a bad value fails in
@@ -22,7 +23,6 @@ LOGGER_KINDS = ("wandb", "csv", "none")
 SCHEDULERS = ("cosine", "constant")
 DEFAULT_STAGES = ("collect", "train_proposed", "train_factr", "calibrate", "eval_proposed",
                   "eval_ablation", "eval_factr", "report")
-BENCH_SECTIONS = ("inference", "control", "simulation", "training", "collection")
 
 
 def _fail(key: str, value: object, rule: str) -> None:
@@ -154,6 +154,25 @@ class DataAugmentConfig:
 
 
 @dataclass
+class DaggerConfig:
+    """DAgger relabelling (pact.dagger): a trained policy drives, the scripted expert labels.
+
+    Args:
+        policy: an exported policy directory; set, ``pact.collect`` records policy rollouts at
+            the plan's fixed profiles with the expert's targets as labels (null: the expert
+            demonstrates, the paper's collection).
+        round: the DAgger round; each draws its own partners (trial seeds).
+    """
+
+    policy: str | None = None
+    round: int = 1
+
+    def __post_init__(self) -> None:
+        if self.round < 1:
+            _fail("data.dagger.round", self.round, "must be >= 1")
+
+
+@dataclass
 class DataConfig:
     """The demonstration store: what `python -m pact.collect` records and training reads.
     The collection keys (trial_fn .. png_compression), with sim, human and seed, form the store's
@@ -179,6 +198,10 @@ class DataConfig:
         cache_in_ram: decode every frame once at start (small stores, fast CPU training).
         verify_checksums: check every episode's sha256 against the manifest when a split opens.
         augment: training-split augmentation (DataAugmentConfig).
+        dagger: record DAgger rollouts instead of demonstrations (DaggerConfig; off by default).
+        aggregate: names of further stores under paths.data_dir (e.g. DAgger rounds) whose
+            train and val episodes join this store's in training; this store's stats.json
+            normalises all of them.
     """
 
     name: str = "default"
@@ -199,6 +222,8 @@ class DataConfig:
     cache_in_ram: bool = False
     verify_checksums: bool = True
     augment: DataAugmentConfig = field(default_factory=DataAugmentConfig)
+    dagger: DaggerConfig = field(default_factory=DaggerConfig)
+    aggregate: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         unknown = [p for p in self.stiffness_profiles if p not in TABLE_I]
@@ -207,6 +232,9 @@ class DataConfig:
                   f"expected a non-empty list of Table I's {sorted(TABLE_I)}")
         if not self.directions:
             _fail("data.directions", list(self.directions), "expected a non-empty list")
+        if self.name in self.aggregate or len(set(self.aggregate)) != len(self.aggregate):
+            _fail("data.aggregate", list(self.aggregate),
+                  f"must name other stores than data.name={self.name!r}, each once")
         if not 0.0 < self.val_fraction < 1.0:
             _fail("data.val_fraction", self.val_fraction, "must lie strictly between 0 and 1")
         _at_least("data", self, 1, "trials_per_condition", "store_image_size")
@@ -352,47 +380,3 @@ class PipelineConfig:
     """
 
     stages: list[str] = field(default_factory=lambda: list(DEFAULT_STAGES))
-
-
-@dataclass
-class BenchConfig:
-    """``python -m pact.bench``: timings of the loop's parts against its budgets.
-
-    Args:
-        repeats: timed repeats per figure.
-        warmup: untimed calls before them.
-        sizes: model sizes (preset names) whose inference and training are measured.
-        sections: sections run (null: all of inference, control, simulation, training,
-            collection).
-        paper_repeats: repeats at paper size (a paper-size M = 10 sample takes about 1 s on CPU).
-        threads: torch threads per measured process (2 thrash on 2 shared cores).
-        thread_sweep: thread counts the run's own size is timed at again.
-        isolate: one process per job, so each peak RSS is its own.
-        train_steps: timed optimiser steps per size.
-        max_cpu_train_batch: training batch cap on CPU (null: the preset's; its batch is
-            recorded too).
-        control_ticks: 500 Hz ticks per control timing run.
-        collect_episodes: expert episodes recorded by the collection section.
-    """
-
-    repeats: int = 20
-    warmup: int = 3
-    sizes: list[str] = field(default_factory=lambda: ["smoke", "small", "paper"])
-    sections: list[str] | None = None
-    paper_repeats: int = 3
-    threads: int = 1
-    thread_sweep: list[int] = field(default_factory=lambda: [1, 2])
-    isolate: bool = True
-    train_steps: int = 5
-    max_cpu_train_batch: int | None = 8
-    control_ticks: int = 2000
-    collect_episodes: int = 1
-
-    def __post_init__(self) -> None:
-        _at_least("bench", self, 1, "repeats", "paper_repeats", "threads", "train_steps",
-                  "control_ticks", "collect_episodes", "max_cpu_train_batch")
-        _at_least("bench", self, 0, "warmup")
-        unknown = [s for s in self.sections or [] if s not in BENCH_SECTIONS]
-        if unknown:
-            _fail("bench.sections", list(self.sections or []),
-                  f"unknown {unknown}; expected some of {list(BENCH_SECTIONS)}")

@@ -17,8 +17,8 @@ from typing import Any
 
 from omegaconf import DictConfig
 
+from pact.bench_config import BENCH_SECTIONS, BenchConfig
 from pact.errors import PactError
-from pact.schema import BENCH_SECTIONS, BenchConfig
 from pact.utils import to_container
 
 SECTIONS = BENCH_SECTIONS
@@ -50,8 +50,8 @@ class BenchSettings:
 
     @classmethod
     def from_config(cls, cfg: DictConfig) -> BenchSettings:
-        """From ``cfg.bench``; a key it lacks (or sets to null) takes pact.schema.BenchConfig's
-        default, and BenchConfig's checks name a bad value."""
+        """From ``cfg.bench``; a key it lacks (or sets to null) takes the default of
+        pact.bench_config.BenchConfig, and BenchConfig's checks name a bad value."""
         bench = to_container(cfg.get("bench") or {})
         defaults = BenchConfig()
         values = {key: getattr(defaults, key) if bench.get(key) is None else bench[key]

@@ -78,8 +78,29 @@ def profile_gains(data_cfg: DictConfig | dict, stiffness: str) -> dict[str, list
     return {"K": k.tolist(), "D": d.tolist()}
 
 
+def dagger_options(cfg: DictConfig) -> dict[str, Any] | None:
+    """What decides a DAgger store's rollouts besides sim, human and seed (pact.dagger), or None
+    for an expert store: the driving policy's training hash (not its path, so a moved outputs
+    folder keeps its stores), the round, and the runtime settings eval would run it with."""
+    dagger = cfg.data.get("dagger")
+    if dagger is None or dagger.get("policy") is None:
+        return None
+    from pact.dagger import check_policy_dir
+
+    return {
+        "policy_hash": check_policy_dir(str(dagger.policy)),
+        "round": int(dagger.round),
+        "controller": OmegaConf.to_container(cfg.controller, resolve=True),
+        "delay_by_latency": bool(cfg.eval.delay_by_latency),
+        "inference_latency_s": cfg.eval.inference_latency_s,
+    }
+
+
 def collection_config(cfg: DictConfig) -> dict[str, Any]:
-    """The resolved config that decides the store's bytes (hashed into the manifest)."""
+    """The resolved config that decides the store's bytes (hashed into the manifest).
+
+    An expert store's keys are COLLECTION_KEYS and the profiles' gains; a DAgger store adds
+    ``data.dagger`` (``dagger_options``), so an expert store's hash is what it always was."""
     data = cfg.data
     missing = [k for k in (*COLLECTION_KEYS, "name") if k not in data]
     if missing:
@@ -88,6 +109,9 @@ def collection_config(cfg: DictConfig) -> dict[str, Any]:
     chosen = {k: resolved[k] for k in COLLECTION_KEYS}
     _check_collection_values(chosen)
     chosen["profiles"] = {s: profile_gains(resolved, s) for s in resolved["stiffness_profiles"]}
+    dagger = dagger_options(cfg)
+    if dagger is not None:
+        chosen["dagger"] = dagger
     return {
         "seed": int(cfg.seed),
         "data": chosen,

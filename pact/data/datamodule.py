@@ -73,6 +73,8 @@ class EpisodeDataset(Dataset):
     augment: training augmentation (None or disabled for val). stats: z-score statistics
     (default: the store's stats.json; pass a checkpoint's to evaluate with its statistics).
     augment_seed: with ``(index, draw)`` keys, the crop of a draw is a function of (seed, draw).
+    extra_store_dirs: further stores (``data.aggregate``, e.g. DAgger rounds) whose ``split``
+    episodes follow this store's, normalised with this store's statistics.
     """
 
     def __init__(
@@ -86,6 +88,7 @@ class EpisodeDataset(Dataset):
         cache_in_ram: bool = False,
         verify_checksums: bool = True,
         augment_seed: int = 0,
+        extra_store_dirs: tuple[Path, ...] | list[Path] = (),
     ):
         if split not in SPLITS:
             raise ValueError(f"split must be one of {list(SPLITS)}, got {split!r}")
@@ -99,10 +102,15 @@ class EpisodeDataset(Dataset):
         self.image_size = int(image_size)
         self.augment = augment or AugmentConfig(enabled=False)
         self.augment_seed = int(augment_seed)
-        manifest = read_complete_manifest(self.store_dir)
-        self.entries = [e for e in manifest["episodes"] if e["split"] == split]
-        if not self.entries:
-            raise DatasetError(f"{self.store_dir}: the manifest has no {split!r} episodes")
+        self.entries: list[dict[str, Any]] = []
+        self._entry_dirs: list[Path] = []  # the store each entry's file lies in
+        for store in (self.store_dir, *map(Path, extra_store_dirs)):
+            manifest = read_complete_manifest(store)
+            entries = [e for e in manifest["episodes"] if e["split"] == split]
+            if not entries:
+                raise DatasetError(f"{store}: the manifest has no {split!r} episodes")
+            self.entries += entries
+            self._entry_dirs += [store] * len(entries)
         self.stats = stats if stats is not None else load_store_stats(self.store_dir)
 
         # Normalised low-dimensional arrays of every episode: (T, 7) each.
@@ -111,8 +119,8 @@ class EpisodeDataset(Dataset):
         self.joint_positions: list[np.ndarray] = []
         self.torque_changes: list[np.ndarray] = []
         self.frames: list[np.ndarray] | None = [] if cache_in_ram else None
-        for entry in self.entries:
-            path = self.episode_path(entry)
+        for number, entry in enumerate(self.entries):
+            path = self.episode_path(number)
             if not path.is_file():
                 raise DatasetError(f"{path}: episode file is missing ({describe_entry(entry)})")
             if verify_checksums and sha256_file(path) != entry["sha256"]:
@@ -150,8 +158,9 @@ class EpisodeDataset(Dataset):
             raise DatasetError(f"{path}: torque dim {torque.shape[1]} but stats have "
                                f"{self.stats.torque_mean.shape[0]}")
 
-    def episode_path(self, entry: dict[str, Any]) -> Path:
-        return self.store_dir / entry["file"]
+    def episode_path(self, episode: int) -> Path:
+        """The file of episode ``episode`` (its number within the split)."""
+        return self._entry_dirs[episode] / self.entries[episode]["file"]
 
     def __len__(self) -> int:
         return int(self._starts[-1])
@@ -170,7 +179,7 @@ class EpisodeDataset(Dataset):
         reader = self._readers.get(episode)
         if reader is None:
             entry = self.entries[episode]
-            reader = EpisodeReader(self.episode_path(entry), describe_entry(entry))
+            reader = EpisodeReader(self.episode_path(episode), describe_entry(entry))
             self._readers[episode] = reader
         return reader
 
@@ -223,8 +232,18 @@ def _select(cfg: DictConfig, key: str, default: Any = None, required: bool = Tru
     return value
 
 
+def aggregate_store_dirs(cfg: DictConfig) -> list[Path]:
+    """The stores ``data.aggregate`` names, found as ``data.name``'s is (``store_dir_of``:
+    under paths.data_dir, with the harness suffix)."""
+    from pact.layout import harness_suffix
+
+    names = list(_select(cfg, "data.aggregate", default=[], required=False) or [])
+    return [store_dir_of(cfg).parent / f"{name}{harness_suffix(cfg)}" for name in names]
+
+
 class EpisodeDataModule(pl.LightningDataModule):
-    """Train/val loaders of the store ``${paths.data_dir}/<data.name>``.
+    """Train/val loaders of the store ``${paths.data_dir}/<data.name>`` (and of the stores
+    ``data.aggregate`` names beside it, normalised with this one's stats).
 
     Reads cfg.data (name, augment, cache_in_ram, verify_checksums), cfg.model.image_size,
     cfg.model.chunk_size (k + 1), cfg.trainer.batch_size and cfg.trainer.num_workers (default 0),
@@ -256,7 +275,9 @@ class EpisodeDataModule(pl.LightningDataModule):
         self.verify_checksums = bool(
             _select(cfg, "data.verify_checksums", default=True, required=False)
         )
-        read_complete_manifest(self.store_dir)  # fail early, naming the file, if unusable
+        self.extra_store_dirs = aggregate_store_dirs(cfg)
+        for store in (self.store_dir, *self.extra_store_dirs):
+            read_complete_manifest(store)  # fail early, naming the file, if unusable
         self.stats = load_store_stats(self.store_dir)
         self.seed = int(_select(cfg, "seed", default=0, required=False))
         self.train_set: EpisodeDataset | None = None
@@ -273,6 +294,7 @@ class EpisodeDataModule(pl.LightningDataModule):
             cache_in_ram=self.cache_in_ram,
             verify_checksums=self.verify_checksums,
             augment_seed=self.seed,
+            extra_store_dirs=self.extra_store_dirs,
         )
 
     def setup(self, stage: str | None = None) -> None:

@@ -1,0 +1,149 @@
+"""DAgger relabelling (``pact.dagger``, ``data.dagger.policy``) and store aggregation
+(``data.aggregate``).
+
+The agent is checked with stand-ins; then real harness episodes with the session's tiny policy:
+the labels are the expert's targets (during the time-scripted approach they equal the expert's
+own demonstration of the same seed, while the policy commands something else), a DAgger store
+keeps failed rollouts with their outcome and draws fresh partners, and training reads both stores.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from reliability_utils import SMOKE_STORE, compose, run_pact
+
+from pact.dagger import ExpertLabelledAgent, dagger_profile_key, fixed_controller
+from pact.utils import to_container
+
+pytestmark = pytest.mark.slow
+SHORT_EPISODE = "sim.episode_steps=150"  # 5 s: the approach (3 s) and the press
+
+
+class _Fixed:
+    def __init__(self, target, gains=None):
+        self.target, self.gains_value, self.steps = np.asarray(target, float), gains, []
+
+    def reset(self, obs):
+        self.steps = []
+
+    def act(self, step, obs):
+        self.steps.append(step)
+        return self.target + step
+
+    def gains(self, tick):
+        return self.gains_value
+
+    def signal(self):
+        return 0.25, 0.5
+
+    def summary(self):
+        return {"details": {"committed_direction": "left"}, "events": {"inference": 3}}
+
+
+def test_expert_labelled_agent_runs_the_driver_and_keeps_the_experts_targets():
+    driver = _Fixed(np.zeros(7), gains=("K", "D"))
+    expert = _Fixed(np.ones(7))
+    agent = ExpertLabelledAgent(driver, expert)
+    agent.reset({})
+    executed = [agent.act(step, {}) for step in range(3)]
+    np.testing.assert_allclose(executed, [np.zeros(7) + s for s in range(3)])
+    np.testing.assert_allclose(agent.labels(), [np.ones(7) + s for s in range(3)])
+    assert expert.steps == driver.steps == [0, 1, 2]
+    assert agent.gains(0) == ("K", "D") and agent.signal() == (0.25, 0.5)
+    assert agent.summary()["details"]["expert_committed_direction"] == "left"
+    expert.target = np.full(7, np.nan)
+    with pytest.raises(ValueError, match="expert label at step 3"):
+        agent.act(3, {})
+
+
+def test_fixed_controller_keeps_the_runtime_settings_and_fixes_the_gains():
+    cfg = compose(["preset=smoke"])
+    base = to_container(cfg.controller)  # adaptive
+    from pact.control.profiles import PROFILES
+
+    k_high, d_high = PROFILES["high"]
+    mapping = fixed_controller(base, {"name": "high", "K": k_high, "D": d_high})
+    assert mapping["kind"] == "fixed" and mapping["gains"]["k"] == list(k_high)
+    assert "low" not in mapping and "alpha0" not in mapping
+    for key in ("num_samples", "execute", "gamma", "inference_every", "ensemble", "safety"):
+        assert mapping[key] == base[key]
+    from pact.control.stiffness import FixedGains, gain_controller_from_config
+
+    gains = gain_controller_from_config(mapping)
+    assert isinstance(gains, FixedGains)
+    np.testing.assert_allclose(gains.tick()[0], k_high)
+
+
+def test_relabelled_trial_labels_with_the_experts_targets(tiny_policy_dir):
+    from pact.dagger import run_relabelled_trial
+    from pact.trials import run_scripted_trial
+
+    cfg = compose(["preset=smoke", SHORT_EPISODE])
+    sim_cfg, human_cfg = to_container(cfg.sim), to_container(cfg.human)
+    dagger = {"policy": str(tiny_policy_dir), "controller": to_container(cfg.controller),
+              "delay_by_latency": False, "inference_latency_s": None}
+    record, meta = run_relabelled_trial(sim_cfg, human_cfg, "right", "low", 123, dagger=dagger)
+    demo, demo_meta = run_scripted_trial(sim_cfg, human_cfg, "right", "low", 123)
+    labels, executed = record["joint_target"], record["executed_target"]
+    assert labels.shape == executed.shape == (meta["length"], 7)
+    assert meta["driven_by"] == str(tiny_policy_dir) and meta["labelled_by"] == "expert"
+    assert meta["success"] is False and meta["failure_reason"]  # a random policy does no task
+    # The approach is a function of time alone: the expert's labels there are its own targets.
+    approach = int(2.0 * cfg.sim.obs_hz)
+    np.testing.assert_allclose(labels[:approach], demo["joint_target"][:approach], atol=1e-6)
+    assert np.abs(executed[:approach] - labels[:approach]).max() > 1e-3  # the policy drove
+    # ... while the robot went where the policy sent it, not where the expert did.
+    moved = record["joint_position"][approach] - demo["joint_position"][approach]
+    assert np.abs(moved).max() > 1e-3
+
+
+def test_dagger_store_keeps_every_rollout_with_fresh_partners_and_trains_with_the_expert_store(
+        smoke_store, tiny_policy_dir, tmp_path):
+    name = "smoke_dagger"
+    common = [*SMOKE_STORE, SHORT_EPISODE, f"paths.output_dir={smoke_store}"]
+    result = run_pact("collect", *common, f"data.name={name}", "data.stiffness_profiles=[low]",
+                      f"data.dagger.policy={tiny_policy_dir}")
+    assert result.returncode == 0, result.stderr[-3000:]
+    store = smoke_store / "data" / name
+    manifest = json.loads((store / "manifest.json").read_text())
+    expert_manifest = json.loads((smoke_store / "data" / "smoke" / "manifest.json").read_text())
+    assert manifest["config_hash"] != expert_manifest["config_hash"]
+    episodes = manifest["episodes"]
+    assert len(episodes) == 2 and not any(e["success"] for e in episodes)  # kept, honestly
+    expert_seeds = {e["seed"] for e in expert_manifest["episodes"]}
+    assert not expert_seeds & {e["seed"] for e in episodes}
+
+    from pact.data.collection_plan import trial_seed
+
+    first = next(e for e in episodes if e["trial_index"] == 0)
+    assert first["seed"] == trial_seed(0, dagger_profile_key("low", 1), "right", 0, 0)
+    from pact.data.episode_file import EpisodeReader
+
+    with EpisodeReader(store / first["file"], "dagger episode") as reader:
+        assert "executed_target" in reader.meta["arrays"]
+        assert not np.allclose(reader.array("joint_target"), reader.array("executed_target"))
+
+    # Training reads both stores: the hash names both, the split holds both stores' episodes.
+    from pact.data.datamodule import EpisodeDataModule
+    from pact.train import _dataset_hash
+
+    cfg = compose([*common, f"data.aggregate=[{name}]"])
+    module = EpisodeDataModule(cfg)
+    module.setup("fit")
+    alone = EpisodeDataModule(compose(common))
+    alone.setup("fit")
+    assert len(module.train_set.entries) == len(alone.train_set.entries) + 1
+    assert len(module.train_set) == len(alone.train_set) + sum(
+        e["length"] for e in episodes if e["split"] == "train")
+    assert _dataset_hash(cfg) == f"{expert_manifest['config_hash']}+{manifest['config_hash']}"
+    module.train_set[len(module.train_set) - 1]  # a DAgger sample loads
+    result = run_pact("train", *common, f"data.aggregate=[{name}]", "trainer.max_steps=2",
+                      "trainer.val_check_interval=2")
+    assert result.returncode == 0, result.stderr[-3000:]
+
+    result = run_pact("train", *common, "data.aggregate=[missing_store]", "trainer.max_steps=2")
+    assert result.returncode != 0 and "missing_store/manifest.json" in result.stderr
+
