@@ -245,10 +245,10 @@ def collect(cfg: DictConfig) -> Path:
     trial_fn = str(data.trial_fn)
     options: dict[str, Any] = {}
     if dagger is not None:  # pact.dagger: the policy drives, the expert labels
-        from pact.dagger import TRIAL_FN, dagger_profile_key
+        from pact.dagger import TRIAL_FN, dagger_profile_key, driving_policy_dir
 
         trial_fn = TRIAL_FN
-        options = {"dagger": {**dagger, "policy": str(Path(data.dagger.policy).resolve())}}
+        options = {"dagger": {**dagger, "policy": str(driving_policy_dir(cfg))}}
 
     with open_store(store, plans, str(data.name), config_hash, collection_cfg, repair) as txn:
         pending = txn.pending

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -175,10 +176,22 @@ def run_relabelled_trial(sim_cfg: dict, human_cfg: dict, direction: str, gains: 
     return arrays, meta
 
 
+def driving_policy_dir(cfg) -> Path | None:
+    """``data.dagger.policy`` as a directory (None: an expert store). ``auto``: the preset's
+    trained policy of ``model.kind`` under ``paths.runs_dir`` (``pact.layout.policy_dir``), so
+    a DAgger round can name the previous round's runs folder instead of a path."""
+    from pact.layout import policy_dir
+
+    dagger = cfg.data.get("dagger")
+    if dagger is None or dagger.get("policy") in (None, ""):
+        return None
+    if str(dagger.policy) == "auto":
+        return policy_dir(cfg)
+    return Path(str(dagger.policy)).expanduser().resolve()
+
+
 def check_policy_dir(policy_dir: str, key: str = "data.dagger.policy") -> str:
     """The training record's config hash of an exported policy (what a DAgger store depends on)."""
-    from pathlib import Path
-
     from pact.layout import CONFIG_NAME, TRAIN_RECORD_NAME
     from pact.utils import read_json
 

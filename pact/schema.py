@@ -158,9 +158,10 @@ class DaggerConfig:
     """DAgger relabelling (pact.dagger): a trained policy drives, the scripted expert labels.
 
     Args:
-        policy: an exported policy directory; set, ``pact.collect`` records policy rollouts at
-            the plan's fixed profiles with the expert's targets as labels (null: the expert
-            demonstrates, the paper's collection).
+        policy: an exported policy directory, or ``auto`` (the preset's trained policy under
+            paths.runs_dir); set, ``pact.collect`` records policy rollouts at the plan's fixed
+            profiles with the expert's targets as labels (null: the expert demonstrates, the
+            paper's collection).
         round: the DAgger round; each draws its own partners (trial seeds).
     """
 

@@ -82,14 +82,14 @@ def dagger_options(cfg: DictConfig) -> dict[str, Any] | None:
     """What decides a DAgger store's rollouts besides sim, human and seed (pact.dagger), or None
     for an expert store: the driving policy's training hash (not its path, so a moved outputs
     folder keeps its stores), the round, and the runtime settings eval would run it with."""
-    dagger = cfg.data.get("dagger")
-    if dagger is None or dagger.get("policy") is None:
-        return None
-    from pact.dagger import check_policy_dir
+    from pact.dagger import check_policy_dir, driving_policy_dir
 
+    policy = driving_policy_dir(cfg)
+    if policy is None:
+        return None
     return {
-        "policy_hash": check_policy_dir(str(dagger.policy)),
-        "round": int(dagger.round),
+        "policy_hash": check_policy_dir(str(policy)),
+        "round": int(cfg.data.dagger.round),
         "controller": OmegaConf.to_container(cfg.controller, resolve=True),
         "delay_by_latency": bool(cfg.eval.delay_by_latency),
         "inference_latency_s": cfg.eval.inference_latency_s,

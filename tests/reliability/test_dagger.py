@@ -10,6 +10,7 @@ keeps failed rollouts with their outcome and draws fresh partners, and training 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -147,3 +148,18 @@ def test_dagger_store_keeps_every_rollout_with_fresh_partners_and_trains_with_th
     result = run_pact("train", *common, "data.aggregate=[missing_store]", "trainer.max_steps=2")
     assert result.returncode != 0 and "missing_store/manifest.json" in result.stderr
 
+
+
+def test_auto_names_the_preset_policy_of_the_runs_folder_a_round_reads(tmp_path):
+    """jobs/dagger.sh's collect overrides: round r's driver is round r-1's trained policy."""
+    from pact.dagger import driving_policy_dir
+
+    base = ["preset=small", f"paths.output_dir={tmp_path}", "data.dagger.policy=auto"]
+    first = compose([*base, "paths.runs_dir=${paths.output_dir}/runs"])
+    second = compose([*base, "paths.runs_dir=${paths.output_dir}/runs_dagger1"])
+    assert driving_policy_dir(first) == tmp_path / "runs" / "small" / "train_proposed" / "policy"
+    assert driving_policy_dir(second) == (tmp_path / "runs_dagger1" / "small" / "train_proposed"
+                                          / "policy")
+    assert driving_policy_dir(compose(["preset=small"])) is None  # the expert's store
+    script = (Path(__file__).resolve().parents[2] / "jobs" / "dagger.sh").read_text()
+    assert "data.dagger.policy=auto" in script and "paths.runs_dir=$previous" in script
