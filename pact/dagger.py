@@ -15,6 +15,13 @@ trajectory: where the expert would have put the robot at each state the policy l
 Train on both stores with ``data.aggregate=[<dagger store>]`` (pact.data.datamodule).
 
 Choices, and why:
+- The expert's plan follows the measured state (``data.dagger.follow_measured``, default on;
+  ``sim.expert``): DAgger needs the expert's action *at the visited state*, and the scripted
+  expert keeps plan state of its own (its travel along the lead, its IK warm start). Without
+  re-anchoring, measured on the first round (issue 15): the labels sat 5-15 cm (Cartesian) from
+  the visited pad in determination and transport, against 1-3 cm in the demonstrations, because
+  the policy had already carried the box where the expert's slower integrator had not; trained
+  on them the policy pulled the box back and dropped it (phase oracle 25/60, 22 drops).
 - beta = 0 (the policy alone drives): the expert store is DAgger's first round (beta_1 = 1);
   Ross et al. report that beta_i = I(i = 1) works as well as a decaying mixture, and mixing
   per step would interleave two plans inside one ensembled chunk.
@@ -126,7 +133,8 @@ def run_relabelled_trial(sim_cfg: dict, human_cfg: dict, direction: str, gains: 
     """One DAgger episode -> (record, meta), with ``pact.trials.run_scripted_trial``'s contract.
 
     dagger: ``collection_plan.dagger_options``' mapping (policy, controller, delay_by_latency,
-        inference_latency_s). gains: the plan's profile {K, D}; controller: who labels.
+        inference_latency_s, follow_measured).
+    gains: the plan's profile {K, D}; controller: who labels.
     record: joint_target = the expert's labels; executed_target = what the policy commanded.
     meta: success / failure_reason of the policy's rollout, plus the expert's committed direction.
     """
@@ -148,8 +156,8 @@ def run_relabelled_trial(sim_cfg: dict, human_cfg: dict, direction: str, gains: 
 
     def make_agent(env):
         driver = policy_agent(policy, int(seed), settings, env.joint_lower, env.joint_upper)
-        agents.append(ExpertLabelledAgent(
-            driver, ScriptedAgent.at_fixed_gains(controller, env, gains)))
+        agents.append(ExpertLabelledAgent(driver, ScriptedAgent.at_fixed_gains(
+            controller, env, gains, follow_measured=bool(dagger["follow_measured"]))))
         return agents[-1]
 
     recorder = EpisodeRecorder(frames=render) if record else None

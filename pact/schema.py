@@ -163,10 +163,14 @@ class DaggerConfig:
             profiles with the expert's targets as labels (null: the expert demonstrates, the
             paper's collection).
         round: the DAgger round; each draws its own partners (trial seeds).
+        follow_measured: re-anchor the expert's plan to the measured state each step (IK from
+            the measured q, travel never behind the pad's; sim.expert). false: the expert's own
+            plan, whose labels sat 5-15 cm from the visited states in transport (issue 15).
     """
 
     policy: str | None = None
     round: int = 1
+    follow_measured: bool = True
 
     def __post_init__(self) -> None:
         if self.round < 1:

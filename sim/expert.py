@@ -21,6 +21,14 @@ All run the same fixed script for the approach and the lift, then differ:
   from where the wrong move ended: a plan that was wrong for a moment, then corrected.
 - `lateness_s` (any kind): the plan acts that long after the lead was detected: a correct but
   late follower, like a policy whose loop trails the partner.
+- `follow_measured` (DAgger relabelling, pact.dagger): the expert labels states another agent
+  drives, so its plan is re-anchored to the measured state each step: the IK starts from the
+  measured q (the label stays on the robot's own branch of the redundant arm), and the travel
+  never stays behind the pad's measured travel along the committed direction,
+      s <- max(s, (p_pad(q) - p_lift) . u),
+  because the admittance law only ever advances (ds/dt >= 0): an expert that found its pad
+  already carried further would follow from there, not pull the box back. Where the pad lags
+  the plan (every demonstration) the max changes nothing.
 
 The controllers read only what a robot knows: its joint state, tau_ext, its own kinematics, the
 box's initial pose (the demonstrator sees where the box is) and the task's fixed script. They
@@ -59,9 +67,11 @@ class ScriptedController:
     """
 
     def __init__(self, kind: str, robot, sim_cfg: dict, box_position: np.ndarray,
-                 lateness_s: float = 0.0, wrong_for_s: float = 0.5) -> None:
+                 lateness_s: float = 0.0, wrong_for_s: float = 0.5,
+                 follow_measured: bool = False) -> None:
         """lateness_s: extra delay between detecting the lead and acting on it (a late plan).
-        wrong_for_s: how long `wrong_then_correct` drives the wrong way before correcting."""
+        wrong_for_s: how long `wrong_then_correct` drives the wrong way before correcting.
+        follow_measured: re-anchor the plan to the measured state (module docstring)."""
         if kind not in CONTROLLERS:
             raise ValueError(f"controller={kind!r}: expected one of {CONTROLLERS}")
         if lateness_s < 0 or wrong_for_s <= 0:
@@ -71,6 +81,7 @@ class ScriptedController:
         self.robot = robot
         self.lateness = float(lateness_s)
         self.wrong_for = float(wrong_for_s)
+        self.follow_measured = bool(follow_measured)
         cfg = as_sim_config(sim_cfg)
         expert = cfg.expert
         self.pre_contact_gap = expert.pre_contact_gap
@@ -135,6 +146,8 @@ class ScriptedController:
         if t < self.approach_move_end:  # joint-space move from home to the pre-contact pose
             blend = minimum_jerk(t / self.approach_move_end)
             return self.home_q + blend * (self.q_pre_contact - self.home_q)
+        if self.follow_measured:  # label from the measured state: IK on the robot's branch
+            self._q_last = np.asarray(q, dtype=float).copy()
         if t < self.schedule.lift_end_s or self.kind == "hold":
             return self._pad_target(self._scripted_point(t))
         force = pad_force_from_torque(self.robot.jacobian(q), np.asarray(external_torque))
@@ -155,6 +168,10 @@ class ScriptedController:
             self._corrected_from = -self._wrong_travel(self.wrong_for)
             self.travel = self._corrected_from  # then follow from where the wrong move ended
         if self.kind in ("expert", "wrong_then_correct"):
+            if self.follow_measured:  # never behind the pad's own travel (module docstring)
+                measured = float(np.dot(self.robot.pad_pose(q)[0] - self.lift_point, u))
+                self.travel = max(self.travel, min(measured, self.max_travel[
+                    self.committed_direction]))
             lead = float(np.dot(force - self._baseline, u))
             speed = np.clip(self.follow_admittance * (lead - self.follow_deadband), 0.0,
                             self.max_speed)

@@ -90,6 +90,7 @@ def dagger_options(cfg: DictConfig) -> dict[str, Any] | None:
     return {
         "policy_hash": check_policy_dir(str(policy)),
         "round": int(cfg.data.dagger.round),
+        "follow_measured": bool(cfg.data.dagger.follow_measured),
         "controller": OmegaConf.to_container(cfg.controller, resolve=True),
         "delay_by_latency": bool(cfg.eval.delay_by_latency),
         "inference_latency_s": cfg.eval.inference_latency_s,

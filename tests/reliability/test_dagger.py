@@ -85,7 +85,7 @@ def test_relabelled_trial_labels_with_the_experts_targets(tiny_policy_dir):
     cfg = compose(["preset=smoke", SHORT_EPISODE])
     sim_cfg, human_cfg = to_container(cfg.sim), to_container(cfg.human)
     dagger = {"policy": str(tiny_policy_dir), "controller": to_container(cfg.controller),
-              "delay_by_latency": False, "inference_latency_s": None}
+              "delay_by_latency": False, "inference_latency_s": None, "follow_measured": True}
     record, meta = run_relabelled_trial(sim_cfg, human_cfg, "right", "low", 123, dagger=dagger)
     demo, demo_meta = run_scripted_trial(sim_cfg, human_cfg, "right", "low", 123)
     labels, executed = record["joint_target"], record["executed_target"]

@@ -98,3 +98,38 @@ def test_controller_rejects_unknown_kind():
     sim_cfg, _ = load_configs()
     with pytest.raises(ValueError, match="controller="):
         ScriptedController("teleop", None, sim_cfg, np.zeros(3))
+
+
+@pytest.mark.parametrize("follow_measured", [False, True])
+def test_a_relabelling_expert_follows_from_where_the_pad_was_carried(follow_measured):
+    """DAgger's labeller (follow_measured): once committed, a pad already carried further along
+    the lead than the expert's own travel moves the plan there, and the IK starts from the
+    measured q; the demonstrator's expert (False) keeps its own travel."""
+    import pybullet as p
+
+    from sim.robot import FR3
+    from sim.task import DIRECTION_VECTORS
+
+    sim_cfg, _ = load_configs()
+    client = p.connect(p.DIRECT)
+    try:
+        robot = FR3(client)
+        box = np.array([0.55, 0.0, 0.1])
+        expert = ScriptedController("expert", robot, sim_cfg, box,
+                                    follow_measured=follow_measured)
+        t = expert.schedule.lift_end_s + 2.0
+        u = DIRECTION_VECTORS["right"]
+        carried = expert._ik(expert.lift_point + 0.08 * u, expert.rest_q)  # pad 8 cm along u
+        expert.committed_direction, expert.committed_at = "right", t - 0.5
+        expert._baseline, expert._detected = np.zeros(3), ("right", t - 0.5)
+        expert.travel = 0.02  # the expert's own integrator lags 6 cm behind the pad
+        target = expert.act(t, carried, np.zeros(7))
+        pad = robot.pad_pose(target)[0]
+        travel = float(np.dot(pad - expert.lift_point, u))
+        if follow_measured:
+            assert expert.travel >= 0.08 - 1e-3 and travel == pytest.approx(0.08, abs=2e-3)
+            assert np.abs(target - carried).max() < 0.05  # the robot's own IK branch
+        else:
+            assert expert.travel < 0.03 and travel < 0.05  # its plan stays behind the pad
+    finally:
+        p.disconnect(client)
