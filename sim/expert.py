@@ -22,13 +22,17 @@ All run the same fixed script for the approach and the lift, then differ:
 - `lateness_s` (any kind): the plan acts that long after the lead was detected: a correct but
   late follower, like a policy whose loop trails the partner.
 - `follow_measured` (DAgger relabelling, pact.dagger): the expert labels states another agent
-  drives, so its plan is re-anchored to the measured state each step: the IK starts from the
-  measured q (the label stays on the robot's own branch of the redundant arm), and the travel
-  never stays behind the pad's measured travel along the committed direction,
-      s <- max(s, (p_pad(q) - p_lift) . u),
+  drives, so its plan is re-anchored to the measured state each step. With d the pad's
+  horizontal displacement since the end of the lift (measured, d_z = 0):
+  the IK starts from the measured q (the label stays on the robot's own branch of the
+  redundant arm); before committing, the expert holds the pad where it is, p_lift + d (it
+  waits for evidence there, not back at the lift point); once committed, its travel never
+  stays behind the pad's measured travel,
+      s <- max(s, d . u),   target p_lift + s u,
   because the admittance law only ever advances (ds/dt >= 0): an expert that found its pad
-  already carried further would follow from there, not pull the box back. Where the pad lags
-  the plan (every demonstration) the max changes nothing.
+  already carried further would follow from there, not pull the box back. p_lift keeps the
+  press depth, so the squeeze is kept. Where the pad stays at the plan (the demonstrations)
+  these change little.
 
 The controllers read only what a robot knows: its joint state, tau_ext, its own kinematics, the
 box's initial pose (the demonstrator sees where the box is) and the task's fixed script. They
@@ -82,6 +86,7 @@ class ScriptedController:
         self.lateness = float(lateness_s)
         self.wrong_for = float(wrong_for_s)
         self.follow_measured = bool(follow_measured)
+        self._pad_at_lift: np.ndarray | None = None  # follow_measured: the pad after the lift
         cfg = as_sim_config(sim_cfg)
         expert = cfg.expert
         self.pre_contact_gap = expert.pre_contact_gap
@@ -158,8 +163,9 @@ class ScriptedController:
             direction, detected_at = self._detected
             if t - detected_at >= self.lateness:  # a late plan acts `lateness` after detecting
                 self.committed_direction, self.committed_at = direction, t
+        carried = self._carried(q)  # (3,) horizontal, zeros unless follow_measured
         if self.committed_direction is None:
-            return self._pad_target(self.lift_point)
+            return self._pad_target(self.lift_point + carried)
         u = DIRECTION_VECTORS[self.committed_direction]
         since = t - self.committed_at
         if self.kind == "wrong_then_correct" and self._corrected_from is None:
@@ -169,9 +175,8 @@ class ScriptedController:
             self.travel = self._corrected_from  # then follow from where the wrong move ended
         if self.kind in ("expert", "wrong_then_correct"):
             if self.follow_measured:  # never behind the pad's own travel (module docstring)
-                measured = float(np.dot(self.robot.pad_pose(q)[0] - self.lift_point, u))
-                self.travel = max(self.travel, min(measured, self.max_travel[
-                    self.committed_direction]))
+                self.travel = max(self.travel, min(float(np.dot(carried, u)),
+                                                   self.max_travel[self.committed_direction]))
             lead = float(np.dot(force - self._baseline, u))
             speed = np.clip(self.follow_admittance * (lead - self.follow_deadband), 0.0,
                             self.max_speed)
@@ -181,6 +186,18 @@ class ScriptedController:
         # wrong: drive the opposite way, without yielding
         self.travel = self._wrong_travel(since)
         return self._pad_target(self.lift_point - self.travel * u)
+
+    def _carried(self, q: np.ndarray) -> np.ndarray:
+        """follow_measured: the pad's horizontal displacement (3,) since the first step after
+        the lift; zeros for the demonstrator."""
+        if not self.follow_measured:
+            return np.zeros(3)
+        pad = np.asarray(self.robot.pad_pose(q)[0], dtype=float)
+        if self._pad_at_lift is None:
+            self._pad_at_lift = pad
+        carried = pad - self._pad_at_lift
+        carried[2] = 0.0
+        return carried
 
     def _wrong_travel(self, since: float) -> float:
         """m driven opposite to the committed direction, `since` s after committing."""

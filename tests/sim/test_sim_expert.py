@@ -102,24 +102,30 @@ def test_controller_rejects_unknown_kind():
 
 @pytest.mark.parametrize("follow_measured", [False, True])
 def test_a_relabelling_expert_follows_from_where_the_pad_was_carried(follow_measured):
-    """DAgger's labeller (follow_measured): once committed, a pad already carried further along
-    the lead than the expert's own travel moves the plan there, and the IK starts from the
-    measured q; the demonstrator's expert (False) keeps its own travel."""
-    import pybullet as p
-
-    from sim.robot import FR3
+    """DAgger's labeller (follow_measured): before committing it holds the pad where it was
+    carried; once committed, a pad already carried further along the lead than the expert's own
+    travel moves the plan there, and the IK starts from the measured q; the demonstrator's
+    expert (False) holds the lift point and keeps its own travel."""
+    from sim.env import TransportEnv
     from sim.task import DIRECTION_VECTORS
 
-    sim_cfg, _ = load_configs()
-    client = p.connect(p.DIRECT)
+    sim_cfg, human_cfg = load_configs()
+    env = TransportEnv(sim_cfg, human_cfg, render=False)
     try:
-        robot = FR3(client)
-        box = np.array([0.55, 0.0, 0.1])
-        expert = ScriptedController("expert", robot, sim_cfg, box,
+        env.reset(seed=3, options={"direction": "right"})
+        robot = env.world.robot
+        expert = ScriptedController("expert", robot, sim_cfg, env.box_start,
                                     follow_measured=follow_measured)
         t = expert.schedule.lift_end_s + 2.0
         u = DIRECTION_VECTORS["right"]
         carried = expert._ik(expert.lift_point + 0.08 * u, expert.rest_q)  # pad 8 cm along u
+        at_lift = expert._ik(expert.lift_point, expert.rest_q)
+        expert.act(expert.schedule.lift_end_s, at_lift, np.zeros(7))  # the pad after the lift
+        waiting = robot.pad_pose(expert.act(t - 1.0, carried, np.zeros(7)))[0]  # no lead yet
+        if follow_measured:  # it waits where the pad is, not back at the lift point
+            np.testing.assert_allclose(waiting, expert.lift_point + 0.08 * u, atol=2e-3)
+        else:
+            np.testing.assert_allclose(waiting, expert.lift_point, atol=2e-3)
         expert.committed_direction, expert.committed_at = "right", t - 0.5
         expert._baseline, expert._detected = np.zeros(3), ("right", t - 0.5)
         expert.travel = 0.02  # the expert's own integrator lags 6 cm behind the pad
@@ -132,4 +138,4 @@ def test_a_relabelling_expert_follows_from_where_the_pad_was_carried(follow_meas
         else:
             assert expert.travel < 0.03 and travel < 0.05  # its plan stays behind the pad
     finally:
-        p.disconnect(client)
+        env.close()
