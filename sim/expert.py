@@ -26,11 +26,13 @@ All run the same fixed script for the approach and the lift, then differ:
   horizontal displacement since the end of the lift (measured, d_z = 0):
   the IK starts from the measured q (the label stays on the robot's own branch of the
   redundant arm); before committing, the expert holds the pad where it is, p_lift + d (it
-  waits for evidence there, not back at the lift point); once committed, its travel never
-  stays behind the pad's measured travel,
-      s <- max(s, d . u),   target p_lift + s u,
-  because the admittance law only ever advances (ds/dt >= 0): an expert that found its pad
-  already carried further would follow from there, not pull the box back. p_lift keeps the
+  waits for evidence there, not back at the lift point); once committed, its travel is kept
+  between the pad's measured travel and that plus the largest lead its own demonstrations show,
+      s <- clip(s, d . u, d . u + RELABEL_MAX_LEAD),   target p_lift + s u:
+  the admittance law only ever advances (ds/dt >= 0), so an expert that found its pad already
+  carried further would follow from there, not pull the box back; and an expert whose robot
+  trails (another agent drives it) does not let its integrator run on ahead (anti-windup;
+  measured: without it its plan led the trailing pad by 15-20 cm). p_lift keeps the
   press depth, so the squeeze is kept. Where the pad stays at the plan (the demonstrations)
   these change little.
 
@@ -50,6 +52,10 @@ from sim.sensing import external_wrench
 from sim.task import DIRECTION_VECTORS, DIRECTIONS
 
 CONTROLLERS = ("expert", "hold", "wrong", "wrong_then_correct")
+# follow_measured: how far the relabelling expert's plan may lead the measured pad along the
+# committed direction. Measured on the small store's 48 demonstrations (harness v2): the
+# demonstrator's target led its pad by at most 4.99 cm in transport (median 1.0, p99 3.8).
+RELABEL_MAX_LEAD = 0.05  # m
 
 # Pad face normal along world +x (presses the box's -x face), pad x axis up: the FR3 reaches
 # this with joint 7 near 0.
@@ -174,14 +180,14 @@ class ScriptedController:
             self._corrected_from = -self._wrong_travel(self.wrong_for)
             self.travel = self._corrected_from  # then follow from where the wrong move ended
         if self.kind in ("expert", "wrong_then_correct"):
-            if self.follow_measured:  # never behind the pad's own travel (module docstring)
-                self.travel = max(self.travel, min(float(np.dot(carried, u)),
-                                                   self.max_travel[self.committed_direction]))
             lead = float(np.dot(force - self._baseline, u))
             speed = np.clip(self.follow_admittance * (lead - self.follow_deadband), 0.0,
                             self.max_speed)
-            self.travel = min(self.travel + speed * self.obs_dt,
-                              self.max_travel[self.committed_direction])
+            self.travel = self.travel + speed * self.obs_dt
+            if self.follow_measured:  # between the pad's travel and one lead ahead of it
+                measured = float(np.dot(carried, u))
+                self.travel = float(np.clip(self.travel, measured, measured + RELABEL_MAX_LEAD))
+            self.travel = min(self.travel, self.max_travel[self.committed_direction])
             return self._pad_target(self.lift_point + self.travel * u)
         # wrong: drive the opposite way, without yielding
         self.travel = self._wrong_travel(since)

@@ -12,7 +12,7 @@ import pytest
 from sim_test_utils import load_configs
 
 from pact.trials import run_scripted_trial as run_trial
-from sim.expert import ScriptedController, pad_force_from_torque
+from sim.expert import RELABEL_MAX_LEAD, ScriptedController, pad_force_from_torque
 from sim.task import DIRECTIONS, Phase
 
 PHYSICAL_FAILURES = {"torque_limit", "wrong_direction", "drop"}
@@ -104,8 +104,9 @@ def test_controller_rejects_unknown_kind():
 def test_a_relabelling_expert_follows_from_where_the_pad_was_carried(follow_measured):
     """DAgger's labeller (follow_measured): before committing it holds the pad where it was
     carried; once committed, a pad already carried further along the lead than the expert's own
-    travel moves the plan there, and the IK starts from the measured q; the demonstrator's
-    expert (False) holds the lift point and keeps its own travel."""
+    travel moves the plan there, a plan run on ahead of the pad is held one lead ahead of it, and
+    the IK starts from the measured q; the demonstrator's expert (False) holds the lift point and
+    keeps its own travel."""
     from sim.env import TransportEnv
     from sim.task import DIRECTION_VECTORS
 
@@ -135,6 +136,9 @@ def test_a_relabelling_expert_follows_from_where_the_pad_was_carried(follow_meas
         if follow_measured:
             assert expert.travel >= 0.08 - 1e-3 and travel == pytest.approx(0.08, abs=2e-3)
             assert np.abs(target - carried).max() < 0.05  # the robot's own IK branch
+            expert.travel = 0.25  # an integrator that ran on while the robot trailed ...
+            expert.act(t + 0.1, carried, np.zeros(7))
+            assert expert.travel == pytest.approx(0.08 + RELABEL_MAX_LEAD, abs=2e-3)  # ... held
         else:
             assert expert.travel < 0.03 and travel < 0.05  # its plan stays behind the pad
     finally:
