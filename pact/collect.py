@@ -12,7 +12,8 @@ What a run guarantees:
 - Only successful expert trials become demonstrations: a failed trial is re-run with its next
   attempt seed (up to ``data.max_reseeds`` times) and every failure is listed in the manifest.
 - ``data.dagger.policy=<dir>`` records DAgger rollouts instead (pact.dagger): the policy drives,
-  the expert labels, fresh partner seeds per round, and every rollout is kept with its outcome.
+  the expert labels, fresh partner seeds per round; a rollout is kept with its outcome, success
+  or failure, when the expert read the partner's direction (else it is re-run, as above).
 - Resumable and atomic, and it never silently overwrites data (pact.data.store holds the store
   while a run adds to it): an interrupt loses at most the episodes in progress, a re-run
   collects only what is missing (a deleted episode comes back byte-identical) and writes nothing
@@ -104,7 +105,7 @@ class EpisodeJob:
     png_compression: int
     seed_key: str = ""  # the name trial seeds derive from (default: the plan's stiffness)
     trial_options: dict = field(default_factory=dict)  # extra keyword arguments of trial_fn
-    keep_failures: bool = False  # DAgger: the first attempt is kept whatever its outcome
+    accept_key: str = "success"  # the meta flag that keeps an attempt (DAgger: the labels')
     parent_pid: int = field(default_factory=os.getpid)
 
 
@@ -140,13 +141,17 @@ def record_episode(job: EpisodeJob) -> EpisodeResult:
         )
         wall_clock[str(seed)] = {k: v for k, v in meta.items() if is_wall_clock_key(k)}
         meta = {k: v for k, v in meta.items() if not is_wall_clock_key(k)}
-        if bool(meta.get("success")) or job.keep_failures:
+        if bool(meta.get(job.accept_key)):
             break
-        failures.append({"seed": seed, "reason": str(meta.get("failure_reason") or "unknown")})
+        reason = (meta.get("failure_reason") if job.accept_key == "success"
+                  else meta.get("rejected_because"))
+        failures.append({"seed": seed, "reason": str(reason or "unknown")})
     else:
         reasons = sorted({f["reason"] for f in failures})
+        who = "the expert failed" if job.accept_key == "success" else (
+            "no attempt had valid expert labels in")
         raise CollectionError(
-            f"{plan.stiffness}/{plan.direction} trial {plan.trial_index}: the expert failed all "
+            f"{plan.stiffness}/{plan.direction} trial {plan.trial_index}: {who} all "
             f"{len(failures)} attempts (reasons: {reasons}); raise data.max_reseeds or check the "
             "simulator and expert settings"
         )
@@ -245,9 +250,10 @@ def collect(cfg: DictConfig) -> Path:
     trial_fn = str(data.trial_fn)
     options: dict[str, Any] = {}
     if dagger is not None:  # pact.dagger: the policy drives, the expert labels
-        from pact.dagger import TRIAL_FN, dagger_profile_key, driving_policy_dir
+        from pact.dagger import dagger_profile_key, driving_policy_dir
 
-        trial_fn = TRIAL_FN
+        trial_fn = str(dagger["trial_fn"])
+        resolve_trial_fn(trial_fn)  # fail before touching the disk
         options = {"dagger": {**dagger, "policy": str(driving_policy_dir(cfg))}}
 
     with open_store(store, plans, str(data.name), config_hash, collection_cfg, repair) as txn:
@@ -271,7 +277,7 @@ def collect(cfg: DictConfig) -> Path:
                 seed_key=(dagger_profile_key(plan.stiffness, dagger["round"])
                           if dagger is not None else ""),
                 trial_options=options,
-                keep_failures=dagger is not None,
+                accept_key="labels_valid" if dagger is not None else "success",
             )
             for plan in pending
         ]

@@ -25,8 +25,14 @@ Choices, and why:
 - beta = 0 (the policy alone drives): the expert store is DAgger's first round (beta_1 = 1);
   Ross et al. report that beta_i = I(i = 1) works as well as a decaying mixture, and mixing
   per step would interleave two plans inside one ensembled chunk.
-- Every rollout is kept, whatever its outcome: the states where the policy fails are the ones
-  whose labels it lacks. The episode's ``success`` is the rollout's, honestly.
+- A rollout is kept whatever its outcome: the states where the policy fails are the ones whose
+  labels it lacks. The episode's ``success`` is the rollout's, honestly. It is re-run with the
+  next attempt seed (``data.max_reseeds``, as a failed demonstration is) when the expert
+  committed to another direction than the partner's, or to none: then its labels carry the box
+  the wrong way or nowhere. Measured on round 1: the expert misread 7 of 35 policy-driven
+  rollouts (4 of them right read as forward), where it reads every one it drives itself. This
+  is the demonstrations' success filter applied to the labels, and like it, it reads the
+  trial's instructed direction, which no policy ever sees.
 - The gains are the plan's fixed profiles (low, high), the ones the demonstrations were
   recorded at, so the relabelled states cover both compliances, as the expert store does.
 - Fresh partners: each round (``data.dagger.round``) draws its own trial seeds
@@ -43,8 +49,6 @@ from typing import Any
 import numpy as np
 
 from pact.errors import PactError
-
-TRIAL_FN = "pact.dagger.run_relabelled_trial"
 
 
 def dagger_profile_key(stiffness: str, round_number: int) -> str:
@@ -179,6 +183,8 @@ def run_relabelled_trial(sim_cfg: dict, human_cfg: dict, direction: str, gains: 
         "peak_abs_external_torque": result.peak_abs_external_torque,
         "duration_s": result.duration_s, "length": result.steps,
         "expert_committed_direction": details.get("expert_committed_direction"),
+        "labels_valid": details.get("expert_committed_direction") == direction,
+        "rejected_because": f"expert_read_{details.get('expert_committed_direction')}",
         "human_params": details.get("human_params"),
     }
     return arrays, meta

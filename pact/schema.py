@@ -164,13 +164,15 @@ class DaggerConfig:
             paper's collection).
         round: the DAgger round; each draws its own partners (trial seeds).
         follow_measured: re-anchor the expert's plan to the measured state each step (IK from
-            the measured q, travel never behind the pad's; sim.expert). false: the expert's own
+            the measured q, travel kept near the pad's; sim.expert). false: the expert's own
             plan, whose labels sat 5-15 cm from the visited states in transport (issue 15).
+        trial_fn: dotted path of the relabelled trial function (tests inject a wrapper).
     """
 
     policy: str | None = None
     round: int = 1
     follow_measured: bool = True
+    trial_fn: str = "pact.dagger.run_relabelled_trial"
 
     def __post_init__(self) -> None:
         if self.round < 1:

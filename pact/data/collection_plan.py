@@ -91,6 +91,7 @@ def dagger_options(cfg: DictConfig) -> dict[str, Any] | None:
         "policy_hash": check_policy_dir(str(policy)),
         "round": int(cfg.data.dagger.round),
         "follow_measured": bool(cfg.data.dagger.follow_measured),
+        "trial_fn": str(cfg.data.dagger.trial_fn),
         "controller": OmegaConf.to_container(cfg.controller, resolve=True),
         "delay_by_latency": bool(cfg.eval.delay_by_latency),
         "inference_latency_s": cfg.eval.inference_latency_s,

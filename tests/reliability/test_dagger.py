@@ -92,6 +92,8 @@ def test_relabelled_trial_labels_with_the_experts_targets(tiny_policy_dir):
     assert labels.shape == executed.shape == (meta["length"], 7)
     assert meta["driven_by"] == str(tiny_policy_dir) and meta["labelled_by"] == "expert"
     assert meta["success"] is False and meta["failure_reason"]  # a random policy does no task
+    # ... and never lets the expert read the partner, so the collector would re-run the trial
+    assert meta["labels_valid"] is False and meta["rejected_because"] == "expert_read_None"
     # The approach is a function of time alone: the expert's labels there are its own targets.
     approach = int(2.0 * cfg.sim.obs_hz)
     np.testing.assert_allclose(labels[:approach], demo["joint_target"][:approach], atol=1e-6)
@@ -105,22 +107,30 @@ def test_dagger_store_keeps_every_rollout_with_fresh_partners_and_trains_with_th
         smoke_store, tiny_policy_dir, tmp_path):
     name = "smoke_dagger"
     common = [*SMOKE_STORE, SHORT_EPISODE, f"paths.output_dir={smoke_store}"]
+    fake = "data.dagger.trial_fn=dagger_fakes.relabelled_trial_valid_on_even_seeds"
+    here = {"PYTHONPATH": str(Path(__file__).parent)}
     result = run_pact("collect", *common, f"data.name={name}", "data.stiffness_profiles=[low]",
-                      f"data.dagger.policy={tiny_policy_dir}")
+                      f"data.dagger.policy={tiny_policy_dir}", fake, env=here)
     assert result.returncode == 0, result.stderr[-3000:]
     store = smoke_store / "data" / name
     manifest = json.loads((store / "manifest.json").read_text())
     expert_manifest = json.loads((smoke_store / "data" / "smoke" / "manifest.json").read_text())
     assert manifest["config_hash"] != expert_manifest["config_hash"]
     episodes = manifest["episodes"]
-    assert len(episodes) == 2 and not any(e["success"] for e in episodes)  # kept, honestly
+    # Failed rollouts are kept with their outcome; attempts without valid labels are re-run.
+    assert len(episodes) == 2 and not any(e["success"] for e in episodes)
+    assert all(e["seed"] % 2 == 0 for e in episodes)
     expert_seeds = {e["seed"] for e in expert_manifest["episodes"]}
     assert not expert_seeds & {e["seed"] for e in episodes}
 
     from pact.data.collection_plan import trial_seed
 
     first = next(e for e in episodes if e["trial_index"] == 0)
-    assert first["seed"] == trial_seed(0, dagger_profile_key("low", 1), "right", 0, 0)
+    seeds = [trial_seed(0, dagger_profile_key("low", 1), "right", 0, a) for a in range(6)]
+    rejected = seeds[:next(i for i, seed in enumerate(seeds) if seed % 2 == 0)]
+    assert first["seed"] == seeds[len(rejected)]
+    assert [f["seed"] for f in first["failures"]] == rejected
+    assert all(f["reason"] == "expert_read_None" for f in first["failures"])
     from pact.data.episode_file import EpisodeReader
 
     with EpisodeReader(store / first["file"], "dagger episode") as reader:
