@@ -206,14 +206,9 @@ def driving_policy_dir(cfg) -> Path | None:
 
 def check_policy_dir(policy_dir: str, key: str = "data.dagger.policy") -> str:
     """The training record's config hash of an exported policy (what a DAgger store depends on)."""
-    from pact.layout import CONFIG_NAME, TRAIN_RECORD_NAME
-    from pact.utils import read_json
+    from pact.layout import CONFIG_NAME, policy_fingerprint
 
-    path = Path(policy_dir)
-    if not (path / CONFIG_NAME).is_file():
+    if not (Path(policy_dir) / CONFIG_NAME).is_file():
         raise PactError(f"{key}={policy_dir!r}: no exported policy there ({CONFIG_NAME} "
                         "missing); train one with python -m pact.train")
-    record = path / TRAIN_RECORD_NAME
-    if not record.is_file():
-        return "untracked:" + str(path.resolve())
-    return str(read_json(record, "training record").get("config_hash"))
+    return policy_fingerprint(policy_dir)

@@ -34,10 +34,10 @@ from pact.layout import (
     CONFIG_NAME,
     RESULTS_MD_NAME,
     RESULTS_NAME,
-    TRAIN_RECORD_NAME,
     TRIALS_DIRNAME,
     eval_dir,
     multirun_job_dir,
+    policy_fingerprint,
     resolve_policy_path,
     trace_name,
     trial_name,
@@ -144,9 +144,7 @@ def _settings(cfg: DictConfig) -> dict[str, Any]:
 def _policy_fingerprint(settings: dict[str, Any]) -> Any:
     if settings["policy_path"] is None:
         return settings["policy"]
-    path = Path(settings["policy_path"])
-    info = path / TRAIN_RECORD_NAME
-    return read_json(info, "training record")["config_hash"] if info.exists() else str(path)
+    return policy_fingerprint(settings["policy_path"])
 
 
 def eval_hash(settings: dict[str, Any]) -> str:

@@ -159,3 +159,13 @@ def resolve_policy_path(cfg: DictConfig, model_kind: str | None = None) -> Path:
     if ensemble_enabled(cfg):
         return runs_dir(cfg) / ENSEMBLE_RUN / POLICY_DIRNAME
     return policy_dir(cfg, model_kind)
+
+
+def policy_fingerprint(policy_dir: Path | str) -> str:
+    """What identifies an exported policy's weights: its training record's config hash, or its
+    path when it has none (a policy made by hand). Eval's and DAgger's config hashes use it."""
+    from pact.utils import read_json
+
+    info = Path(policy_dir) / TRAIN_RECORD_NAME
+    return str(read_json(info, "training record")["config_hash"]) if info.exists() else str(
+        policy_dir)

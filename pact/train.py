@@ -53,16 +53,11 @@ def train_hash(cfg: DictConfig, dataset_hash: str) -> str:
 
 def _dataset_hash(cfg: DictConfig) -> str:
     """The store's collection hash; with ``data.aggregate``, every store's, in order."""
-    from pact.data import read_manifest, store_dir_of
-    from pact.data.datamodule import aggregate_store_dirs
+    from pact.data import store_dir_of
+    from pact.data.datamodule import aggregate_store_dirs, read_complete_manifest
 
-    hashes = []
-    for store in (store_dir_of(cfg), *aggregate_store_dirs(cfg)):
-        manifest = read_manifest(store)
-        if not manifest.get("complete", False):
-            raise PactError(f"dataset {store} is incomplete; run python -m pact.collect "
-                            "with the same overrides first")
-        hashes.append(str(manifest["config_hash"]))
+    hashes = [str(read_complete_manifest(store)["config_hash"])
+              for store in (store_dir_of(cfg), *aggregate_store_dirs(cfg))]
     return hashes[0] if len(hashes) == 1 else "+".join(hashes)
 
 
