@@ -36,6 +36,7 @@ from pact.diagnose_config import DiagnoseConfig
 from pact.errors import PactError
 from pact.mechanism_config import MechanismConfig
 from pact.model.config import EnsembleConfig, ModelConfig
+from pact.pipeline_config import PipelineConfig
 from pact.robot.config import RobotBridgeConfig
 from pact.schema import (
     LOGGER_KINDS,
@@ -44,7 +45,6 @@ from pact.schema import (
     EvalConfig,
     LoggerConfig,
     PathsConfig,
-    PipelineConfig,
     ReportConfig,
     TrainerConfig,
 )

@@ -1,9 +1,16 @@
 """``python -m pact.pipeline preset=small``: from nothing to the paper's table and figures.
 
-Stages: collect -> train proposed -> train factr -> calibrate -> eval proposed, ablation, factr ->
-report. Each stage is the same function its own entry point runs, composed with that stage's
-``+exp=...`` on top of the pipeline's overrides, and each skips when its output exists and
-records the same config hash, so a re-run after an interrupt resumes where it stopped.
+Stages: collect -> train proposed -> [DAgger rounds] -> train factr -> calibrate -> eval proposed,
+ablation, factr -> report. Each stage is the same function its own entry point runs, composed
+with that stage's ``+exp=...`` on top of the pipeline's overrides, and each skips when its output
+exists and records the same config hash, so a re-run after an interrupt resumes where it stopped.
+
+DAgger rounds (``pipeline.dagger_rounds``, issue 15; 0 in the paper's presets): round r collects
+``<data.name>_dagger<r>`` with round r-1's policy driving and the expert labelling
+(``collect_dagger<r>``, pact.dagger), then trains on the expert store plus rounds 1..r into
+``<paths.runs_dir>_dagger<r>`` (``train_dagger<r>``; with ``pipeline.dagger_steps`` it fine-tunes
+round r-1's weights). Every later stage reads the last round's runs: the printed commands of
+each stage (logged) are what runs it alone.
 """
 
 from __future__ import annotations
@@ -11,6 +18,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
@@ -28,18 +36,80 @@ class Stage:
     name: str
     module: str  # pact.<module>.run(cfg)
     exp: str | None  # +exp=... composed on top of the pipeline's overrides
+    after_dagger: bool = True  # reads the last DAgger round's runs and stores
+    per_round: bool = False  # runs once per DAgger round (none when dagger_rounds = 0)
 
 
 STAGES = (
-    Stage("collect", "collect", None),
-    Stage("train_proposed", "train", "proposed"),
+    Stage("collect", "collect", None, after_dagger=False),
+    Stage("train_proposed", "train", "proposed", after_dagger=False),
+    Stage("collect_dagger", "collect", None, per_round=True),
+    Stage("train_dagger", "train", "proposed", per_round=True),
     Stage("train_factr", "train", "factr"),
     Stage("calibrate", "calibrate", "proposed"),
     Stage("eval_proposed", "eval", "proposed"),
     Stage("eval_ablation", "eval", "ablation"),
     Stage("eval_factr", "eval", "factr"),
+    Stage("eval_oracle", "eval", "oracle"),  # issue 15's competence check; not in the default
     Stage("report", "report", None),
 )
+
+
+@dataclass(frozen=True)
+class PlannedStage:
+    name: str  # the stage's name, with the round for a per-round stage (train_dagger1)
+    stage: Stage
+    overrides: tuple[str, ...]  # on top of the pipeline's own
+
+
+def _round_runs_dir(base: DictConfig, round_number: int) -> str:
+    root = str(Path(str(base.paths.runs_dir)).expanduser().resolve())
+    return root if round_number == 0 else f"{root}_dagger{round_number}"
+
+
+def round_overrides(base: DictConfig, round_number: int) -> list[str]:
+    """What points a stage at round r's runs and data (round 0: the expert store alone)."""
+    if round_number == 0:
+        return []
+    stores = [*base.data.aggregate,
+              *(f"{base.data.name}_dagger{i}" for i in range(1, round_number + 1))]
+    return [f"paths.runs_dir={_round_runs_dir(base, round_number)}",
+            f"data.aggregate=[{','.join(stores)}]"]
+
+
+def _round_stage_overrides(base: DictConfig, overrides: list[str], stage: Stage,
+                           round_number: int) -> list[str]:
+    if stage.module == "collect":  # round r-1's policy drives, the expert labels
+        return [f"data.name={base.data.name}_dagger{round_number}", "data.dagger.policy=auto",
+                f"data.dagger.round={round_number}",
+                f"paths.runs_dir={_round_runs_dir(base, round_number - 1)}"]
+    from pact import layout
+
+    previous = compose_stage([*overrides, *round_overrides(base, round_number - 1)], stage.exp)
+    extra = []
+    if base.pipeline.dagger_steps is not None:  # fine-tune round r-1's weights
+        extra = [f"trainer.init_from={layout.policy_dir(previous)}",
+                 f"trainer.max_steps={int(base.pipeline.dagger_steps)}"]
+    return [*round_overrides(base, round_number), *extra]
+
+
+def plan(overrides: list[str], wanted: list[str]) -> list[PlannedStage]:
+    """The stages to run, in order, each with its overrides (per-round stages once per round)."""
+    base = compose_stage(overrides, None)
+    rounds = int(base.pipeline.dagger_rounds)
+    final = tuple(round_overrides(base, rounds))
+    planned = []
+    for stage in STAGES:
+        if stage.per_round:
+            continue
+        if stage.name in wanted:
+            planned.append(PlannedStage(stage.name, stage, final if stage.after_dagger else ()))
+        if stage.name == "train_proposed":  # the rounds follow the first training
+            for r in range(1, rounds + 1):
+                planned += [PlannedStage(f"{s.name}{r}", s,
+                                         tuple(_round_stage_overrides(base, overrides, s, r)))
+                            for s in STAGES if s.per_round and s.name in wanted]
+    return planned
 
 
 def _user_overrides() -> list[str]:
@@ -70,15 +140,21 @@ def _stage_module(module: str):
     return importlib.import_module(f"pact.{module}")
 
 
-def _table(status: dict[str, str], seconds: dict[str, float]) -> Table:
+def _table(planned: list[PlannedStage], status: dict[str, str],
+           seconds: dict[str, float]) -> Table:
     table = Table(title="pact pipeline")
     table.add_column("stage")
     table.add_column("status")
     table.add_column("wall time", justify="right")
-    for stage in STAGES:
-        wall = f"{seconds[stage.name]:.0f} s" if stage.name in seconds else ""
-        table.add_row(stage.name, status.get(stage.name, "pending"), wall)
+    for step in planned:
+        wall = f"{seconds[step.name]:.0f} s" if step.name in seconds else ""
+        table.add_row(step.name, status.get(step.name, "pending"), wall)
     return table
+
+
+def _command(step: PlannedStage, overrides: list[str]) -> str:
+    exp = [f"+exp={step.stage.exp}"] if step.stage.exp else []
+    return " ".join(["python -m", f"pact.{step.stage.module}", *exp, *overrides, *step.overrides])
 
 
 def run(cfg: DictConfig) -> dict[str, str]:
@@ -89,27 +165,29 @@ def run(cfg: DictConfig) -> dict[str, str]:
         raise PactError(f"pipeline.stages: unknown stage(s) {unknown}; "
                         f"known: {[s.name for s in STAGES]}")
     overrides = _user_overrides()
-    status = {s.name: ("pending" if s.name in wanted else "not selected") for s in STAGES}
+    planned = plan(overrides, wanted)
+    status = {step.name: "pending" for step in planned}
     seconds: dict[str, float] = {}
-    for stage in STAGES:
-        if stage.name not in wanted:
-            continue
-        status[stage.name] = "running"
-        console.print(_table(status, seconds))
-        console.rule(f"[bold]{stage.name}")
+    for step in planned:
+        status[step.name] = "running"
+        console.print(_table(planned, status, seconds))
+        console.rule(f"[bold]{step.name}")
+        log.info("stage %s: %s", step.name, _command(step, overrides))
         start = time.perf_counter()
-        stage_cfg = compose_stage(overrides, stage.exp)
-        module = _stage_module(stage.module)
+        stage_cfg = compose_stage([*overrides, *step.overrides], step.stage.exp)
+        module = _stage_module(step.stage.module)
         if module.up_to_date(stage_cfg):
-            status[stage.name] = "skipped (up to date)"
-            seconds[stage.name] = time.perf_counter() - start
+            status[step.name] = "skipped (up to date)"
+            seconds[step.name] = time.perf_counter() - start
             continue
         result = module.run(stage_cfg)
-        seconds[stage.name] = time.perf_counter() - start
-        status[stage.name] = "done"
-        log.info("stage %s -> %s (%.1f s)", stage.name, result, seconds[stage.name])
-    console.print(_table(status, seconds))
-    _print_outcome(console, compose_stage(overrides, None))
+        seconds[step.name] = time.perf_counter() - start
+        status[step.name] = "done"
+        log.info("stage %s -> %s (%.1f s)", step.name, result, seconds[step.name])
+    console.print(_table(planned, status, seconds))
+    base = compose_stage(overrides, None)
+    _print_outcome(console, compose_stage(
+        [*overrides, *round_overrides(base, int(base.pipeline.dagger_rounds))], None))
     return status
 
 

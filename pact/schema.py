@@ -21,8 +21,6 @@ from pact.control.profiles import TABLE_I
 
 LOGGER_KINDS = ("wandb", "csv", "none")
 SCHEDULERS = ("cosine", "constant")
-DEFAULT_STAGES = ("collect", "train_proposed", "train_factr", "calibrate", "eval_proposed",
-                  "eval_ablation", "eval_factr", "report")
 
 
 def _fail(key: str, value: object, rule: str) -> None:
@@ -279,6 +277,11 @@ class TrainerConfig:
         plot_samples: sampled-chunk figure at each validation (logger and run_dir/plots).
         progress_bar: show Lightning's progress bar.
         deterministic: Lightning's deterministic algorithms flag.
+        init_from: an exported policy directory whose weights start the training (fine-tuning;
+            null: a fresh initialisation, the paper's). The model config and stats must be the
+            same; the optimiser, LR schedule and curriculum start afresh, and the KL warm-up is
+            skipped (prior and posterior are already trained together). Issue 15's DAgger round in
+            ``preset=small`` fine-tunes the first policy on the aggregate (pact.pipeline).
     """
 
     max_steps: int = paper.MAX_STEPS
@@ -302,6 +305,7 @@ class TrainerConfig:
     plot_samples: bool = True
     progress_bar: bool = True
     deterministic: bool = False
+    init_from: str | None = None
 
     def __post_init__(self) -> None:
         _at_least("trainer", self, 1, "max_steps", "batch_size", "num_nodes",
@@ -376,14 +380,3 @@ class ReportConfig:
     def __post_init__(self) -> None:
         _at_least("report", self, 1, "video_stride", "video_height", "latent_stride",
                   "latent_max_episodes", "chunk_every", "chunk_samples")
-
-
-@dataclass
-class PipelineConfig:
-    """``python -m pact.pipeline``.
-
-    Args:
-        stages: the stages run, in pipeline order (names: pact/pipeline.py STAGES).
-    """
-
-    stages: list[str] = field(default_factory=lambda: list(DEFAULT_STAGES))

@@ -27,6 +27,7 @@ from pact.layout import (
     TRAIN_RECORD_NAME,
     ensemble_enabled,
     multirun_job_dir,
+    policy_fingerprint,
     resolve_policy_path,
     runs_dir,
     train_dir,
@@ -48,7 +49,43 @@ def train_hash(cfg: DictConfig, dataset_hash: str) -> str:
     trainer = {k: v for k, v in to_container(cfg.trainer).items()
                if k not in ("progress_bar", "num_workers", "checkpoint_every_n_steps",
                             "accelerator", "devices", "strategy", "num_nodes")}
+    if trainer.get("init_from"):  # the starting weights, by what trained them (or their path)
+        trainer["init_from"] = policy_fingerprint(_init_policy_dir(cfg))
     return config_hash(cfg.model, trainer, cfg.data.augment, dataset_hash, int(cfg.seed))
+
+
+def _init_policy_dir(cfg: DictConfig) -> Path:
+    path = Path(str(cfg.trainer.init_from)).expanduser().resolve()
+    if not (path / "config.json").is_file():
+        raise PactError(f"trainer.init_from={cfg.trainer.init_from}: no exported policy there "
+                        f"({path / 'config.json'} is missing)")
+    return path
+
+
+def initialise_from(module, cfg: DictConfig) -> None:
+    """Copy the weights of ``trainer.init_from`` into ``module.net`` (fine-tuning).
+
+    The policy must have this run's model config and normalisation statistics: weights trained
+    on other units or another architecture would be a silent restart, not a fine-tune.
+    """
+    from dataclasses import asdict
+
+    from pact.model import load_policy
+
+    path = _init_policy_dir(cfg)
+    try:
+        policy = load_policy(path)
+    except (OSError, ValueError) as err:
+        raise PactError(f"trainer.init_from={path}: {err}") from None
+    if asdict(policy.config) != asdict(module.net.config):
+        theirs, ours = asdict(policy.config), asdict(module.net.config)
+        keys = sorted(k for k in ours if theirs.get(k) != ours[k])
+        raise PactError(f"trainer.init_from={path}: its model config differs from this run's "
+                        f"in {keys}")
+    if policy.stats.to_dict() != module.stats.to_dict():
+        raise PactError(f"trainer.init_from={path}: its stats.json differs from this run's "
+                        "store's (the weights would read other units)")
+    module.net.load_state_dict(policy.net.state_dict())
 
 
 def _dataset_hash(cfg: DictConfig) -> str:
@@ -133,6 +170,8 @@ def run(cfg: DictConfig, run_dir: Path | None = None) -> Path:
                                 logger=lightning_logger(cfg, f"train_{cfg.exp_name}", run_dir))
     except ValueError as err:
         raise PactError(str(err)) from None
+    if cfg.trainer.get("init_from"):
+        initialise_from(module, cfg)
 
     ckpt_path = _resume_checkpoint(cfg, run_dir, digest)
     commit = git_commit()  # the code that trains, read before the long fit

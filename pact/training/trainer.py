@@ -36,9 +36,10 @@ def build_module(model_cfg: dict[str, Any], trainer_cfg: dict[str, Any], stats: 
                  seed: int = 0) -> PolicyModule:
     check_trainer_config(trainer_cfg)
     max_steps = int(trainer_cfg["max_steps"])
-    # KL warm-up clipped like the LR warm-up, so short runs still end at the full beta.
-    kl_warmup = min(int(trainer_cfg.get("kl_warmup_steps", DEFAULTS.kl_warmup_steps)),
-                    max_steps // 5)
+    # KL warm-up clipped like the LR warm-up, so short runs still end at the full beta; none
+    # when fine-tuning, whose prior and posterior are already trained together.
+    kl_warmup = 0 if trainer_cfg.get("init_from") else min(
+        int(trainer_cfg.get("kl_warmup_steps", DEFAULTS.kl_warmup_steps)), max_steps // 5)
     return PolicyModule(
         model=model_cfg, stats=stats.to_dict(), lr=float(trainer_cfg.get("lr", DEFAULTS.lr)),
         weight_decay=float(trainer_cfg.get("weight_decay", DEFAULTS.weight_decay)),

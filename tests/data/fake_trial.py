@@ -85,3 +85,14 @@ def run_trial(sim_cfg, human_cfg, direction, gains, seed, controller="expert", r
     out["phase"] = (np.arange(steps) * 4 // max(steps, 1)).astype(np.int8)
     out["image"] = synthetic_frames(rng, steps, int(height), int(width))
     return out, meta
+
+
+def run_relabelled_trial(sim_cfg, human_cfg, direction, gains, seed, controller="expert",
+                         record=True, render=True, *, dagger):
+    """A stand-in for ``pact.dagger.run_relabelled_trial`` (``data.dagger.trial_fn=``): the fake
+    trial, with what the policy commanded beside the labels and the driving policy in meta."""
+    out, meta = run_trial(sim_cfg, human_cfg, direction, gains, seed, controller, record, render)
+    if out:
+        out["executed_target"] = out["joint_target"] + np.float32(0.01)
+    meta.update(labels_valid=bool(meta["success"]), driving_policy=str(dagger["policy"]))
+    return out, meta

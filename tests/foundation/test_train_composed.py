@@ -21,14 +21,14 @@ from pact.cli import CONF_DIR
 DATA_TESTS = Path(__file__).resolve().parents[1] / "data"
 
 
-def _compose(tmp_path: Path, exp: str) -> object:
+def _compose(tmp_path: Path, exp: str, extra: tuple[str, ...] = ()) -> object:
     import pact.config  # noqa: F401  (registers the typed schema)
 
     overrides = [f"+exp={exp}", "preset=smoke", f"paths.output_dir={tmp_path}",
                  "trainer.max_steps=2", "trainer.val_check_interval=2",
                  "trainer.checkpoint_every_n_steps=2", "trainer.limit_val_batches=1",
                  "logger=none", "data.trial_fn=fake_trial.run_trial", "data.progress=false",
-                 "data.num_workers=0"]
+                 "data.num_workers=0", *extra]
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose(config_name="config", overrides=overrides)
 
@@ -50,6 +50,46 @@ def test_composed_config_trains_two_steps_and_exports(tmp_path, monkeypatch, exp
     policy = load_policy(policy_dir)
     assert policy.is_stochastic == (exp == "proposed")
     assert train.up_to_date(cfg)  # a second run would skip: the stage's hash is recorded
+
+
+def _max_weight_difference(a, b) -> float:
+    theirs = b.net.state_dict()
+    return max(float((v - theirs[k]).abs().max()) for k, v in a.net.state_dict().items()
+               if v.is_floating_point())
+
+
+def test_init_from_starts_training_from_that_policys_weights(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(DATA_TESTS))  # fake_trial
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    sys.modules.pop("fake_trial", None)
+    from pact import collect, train
+    from pact.errors import PactError
+    from pact.model import load_policy
+
+    cfg = _compose(tmp_path, "proposed")
+    collect.run(cfg)
+    first = train.run(cfg)
+    # At a learning rate of 1e-12 two AdamW steps move no weight measurably, so what the run
+    # exports is what it started from: the given policy's weights, or a fresh initialisation.
+    still = "trainer.lr=1e-12"
+    tuned_cfg = _compose(tmp_path, "proposed", (f"trainer.init_from={first}", still,
+                                                f"paths.runs_dir={tmp_path}/runs_tuned"))
+    fresh_cfg = _compose(tmp_path, "proposed", (still, f"paths.runs_dir={tmp_path}/runs_fresh"))
+    start = load_policy(first)
+    assert _max_weight_difference(load_policy(train.run(tuned_cfg)), start) < 1e-8
+    assert _max_weight_difference(load_policy(train.run(fresh_cfg)), start) > 1e-4
+    # The starting weights are part of what the run's hash says decides its result.
+    digest = train._dataset_hash(cfg)
+    assert train.train_hash(tuned_cfg, digest) != train.train_hash(fresh_cfg, digest)
+
+    missing = _compose(tmp_path, "proposed", (f"trainer.init_from={tmp_path}/nowhere",))
+    with pytest.raises(PactError, match=r"trainer.init_from=.*nowhere: no exported policy"):
+        train.run(missing)
+    other = _compose(tmp_path, "proposed", (f"trainer.init_from={first}",
+                                            "model.n_decoder_layers=2",
+                                            f"paths.runs_dir={tmp_path}/runs_other"))
+    with pytest.raises(PactError, match=r"model config differs .*n_decoder_layers"):
+        train.run(other)
 
 
 def test_ensemble_trains_its_members_and_member_zero_is_the_factr_run(tmp_path, monkeypatch):

@@ -160,16 +160,19 @@ def test_dagger_store_keeps_every_rollout_with_fresh_partners_and_trains_with_th
 
 
 
-def test_auto_names_the_preset_policy_of_the_runs_folder_a_round_reads(tmp_path):
-    """jobs/dagger.sh's collect overrides: round r's driver is round r-1's trained policy."""
+def test_each_rounds_driver_is_the_policy_the_previous_round_trained(tmp_path):
+    """The pipeline's collect_dagger<r> overrides (``data.dagger.policy=auto`` with round r-1's
+    runs folder) name the very directory train_dagger<r-1> (or train_proposed) exports to."""
     from pact.dagger import driving_policy_dir
+    from pact.layout import policy_dir
+    from pact.pipeline import plan
 
-    base = ["preset=small", f"paths.output_dir={tmp_path}", "data.dagger.policy=auto"]
-    first = compose([*base, "paths.runs_dir=${paths.output_dir}/runs"])
-    second = compose([*base, "paths.runs_dir=${paths.output_dir}/runs_dagger1"])
-    assert driving_policy_dir(first) == tmp_path / "runs" / "small" / "train_proposed" / "policy"
-    assert driving_policy_dir(second) == (tmp_path / "runs_dagger1" / "small" / "train_proposed"
-                                          / "policy")
+    base = ["preset=small", f"paths.output_dir={tmp_path}", "pipeline.dagger_rounds=2"]
+    steps = {s.name: list(s.overrides)
+             for s in plan(base, ["train_proposed", "collect_dagger", "train_dagger"])}
+    drivers = [driving_policy_dir(compose([*base, *steps[f"collect_dagger{r}"]])) for r in (1, 2)]
+    assert drivers[0] == tmp_path / "runs" / "small" / "train_proposed" / "policy"
+    assert drivers[1] == tmp_path / "runs_dagger1" / "small" / "train_proposed" / "policy"
+    for trained, driver in (("train_proposed", drivers[0]), ("train_dagger1", drivers[1])):
+        assert policy_dir(compose([*base, *steps[trained], "+exp=proposed"])) == driver
     assert driving_policy_dir(compose(["preset=small"])) is None  # the expert's store
-    script = (Path(__file__).resolve().parents[2] / "jobs" / "dagger.sh").read_text()
-    assert "data.dagger.policy=auto" in script and "paths.runs_dir=$previous" in script

@@ -1,0 +1,96 @@
+"""The pipeline's DAgger rounds (``pipeline.dagger_rounds``, issue 15).
+
+The plan is checked on the composed config (which stage reads which runs, stores and starting
+weights); then the real CLI runs one round end to end on fake trials (no physics: the stages'
+plumbing, not the policy's quality) and a second run skips every stage.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+from pact.pipeline import STAGES, plan
+
+ROOT = Path(__file__).resolve().parents[2]
+DATA_TESTS = ROOT / "tests" / "data"
+
+
+def _by_name(planned):
+    return {step.name: list(step.overrides) for step in planned}
+
+
+def test_without_rounds_the_plan_is_the_papers_pipeline(tmp_path):
+    planned = plan(["preset=smoke", f"paths.output_dir={tmp_path}"],
+                   [s.name for s in STAGES if s.name != "eval_oracle"])
+    assert [s.name for s in planned] == ["collect", "train_proposed", "train_factr", "calibrate",
+                                         "eval_proposed", "eval_ablation", "eval_factr", "report"]
+    assert all(not step.overrides for step in planned)
+
+
+def test_each_round_reads_the_previous_rounds_policy_and_every_store_so_far(tmp_path):
+    runs = (tmp_path / "runs").resolve()
+    planned = plan(["preset=smoke", f"paths.output_dir={tmp_path}", "pipeline.dagger_rounds=2",
+                    "pipeline.dagger_steps=7"], [s.name for s in STAGES])
+    names = [s.name for s in planned]
+    assert names == ["collect", "train_proposed", "collect_dagger1", "train_dagger1",
+                     "collect_dagger2", "train_dagger2", "train_factr", "calibrate",
+                     "eval_proposed", "eval_ablation", "eval_factr", "eval_oracle", "report"]
+    steps = _by_name(planned)
+    assert steps["collect"] == steps["train_proposed"] == []
+    assert steps["collect_dagger1"] == ["data.name=smoke_dagger1", "data.dagger.policy=auto",
+                                        "data.dagger.round=1", f"paths.runs_dir={runs}"]
+    assert f"paths.runs_dir={runs}_dagger1" in steps["collect_dagger2"]
+    assert steps["train_dagger1"] == [
+        f"paths.runs_dir={runs}_dagger1", "data.aggregate=[smoke_dagger1]",
+        f"trainer.init_from={runs}/smoke/train_proposed/policy", "trainer.max_steps=7"]
+    assert steps["train_dagger2"][:3] == [
+        f"paths.runs_dir={runs}_dagger2", "data.aggregate=[smoke_dagger1,smoke_dagger2]",
+        f"trainer.init_from={runs}_dagger1/smoke/train_proposed/policy"]
+    for name in ("train_factr", "calibrate", "eval_proposed", "eval_oracle", "report"):
+        assert steps[name] == [f"paths.runs_dir={runs}_dagger2",
+                               "data.aggregate=[smoke_dagger1,smoke_dagger2]"], name
+
+
+def test_rounds_without_dagger_steps_train_from_scratch(tmp_path):
+    steps = _by_name(plan(["preset=smoke", f"paths.output_dir={tmp_path}",
+                           "pipeline.dagger_rounds=1"], ["train_dagger"]))
+    assert not any(o.startswith(("trainer.init_from", "trainer.max_steps"))
+                   for o in steps["train_dagger1"])
+
+
+def _pipeline(out: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "WANDB_MODE": "offline", "MPLBACKEND": "Agg",
+           "PYTHONPATH": os.pathsep.join([str(DATA_TESTS), os.environ.get("PYTHONPATH", "")])}
+    overrides = ["preset=smoke", f"paths.output_dir={out}", "logger=none",
+                 "data.trial_fn=fake_trial.run_trial",
+                 "data.dagger.trial_fn=fake_trial.run_relabelled_trial", "data.num_workers=0",
+                 "data.progress=false", "trainer.max_steps=2", "trainer.val_check_interval=2",
+                 "trainer.limit_val_batches=1", "pipeline.dagger_rounds=1",
+                 "pipeline.dagger_steps=3",
+                 "pipeline.stages=[collect,train_proposed,collect_dagger,train_dagger]"]
+    return subprocess.run([sys.executable, "-m", "pact.pipeline", *overrides], cwd=ROOT,
+                          capture_output=True, text=True, env=env, timeout=600)
+
+
+def test_one_round_runs_end_to_end_and_a_second_run_skips_it(tmp_path):
+    first = _pipeline(tmp_path)
+    assert first.returncode == 0, first.stderr[-3000:]
+    first_policy = tmp_path / "runs" / "smoke" / "train_proposed" / "policy"
+    tuned = tmp_path / "runs_dagger1" / "smoke" / "train_proposed"
+    record = json.loads((tuned / "policy" / "train.json").read_text())
+    assert record["steps"] == 3  # pipeline.dagger_steps, not the preset's trainer.max_steps
+    config = json.loads((tuned / "run.json").read_text())["config"]
+    assert Path(config["trainer"]["init_from"]) == first_policy.resolve()
+    assert config["data"]["aggregate"] == ["smoke_dagger1"]
+    manifest = json.loads((tmp_path / "data" / "smoke_dagger1" / "manifest.json").read_text())
+    assert len(manifest["episodes"]) == 16  # the expert store's plan, re-run with the policy
+    second = _pipeline(tmp_path)
+    assert second.returncode == 0, second.stderr[-3000:]
+    rows = dict(re.findall(r"│ (\w+)\s+│ ([^│]+?)\s+│", second.stdout))
+    assert set(rows) == {"collect", "train_proposed", "collect_dagger1", "train_dagger1"}
+    assert set(rows.values()) == {"skipped (up to date)"}, rows
