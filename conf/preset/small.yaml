@@ -1,8 +1,8 @@
 # @package _global_
 # The embedded default: shows the real effect on 2 CPU cores in at most 45 minutes.
 # Same task, rates, chunk length (k+1 = 100), M = 10 and controller as the paper; smaller images,
-# a smaller network, fewer demonstrations and fewer evaluation trials; and issue 15's two measured
-# fixes of the model (below). preset=small_paper is this preset with the paper's model settings.
+# a smaller network, fewer demonstrations and fewer evaluation trials; and issue 15's measured
+# fixes (below). preset=small_paper is this preset with the paper's settings.
 preset_name: small
 data:
   name: small
@@ -25,6 +25,9 @@ model:
   # third encoder token (Proposed 33 -> 49, 21 gained, 5 lost).
   curriculum: {schedule: none}
   joint_position_token: true
+  # The high-passed tau_ext as a fourth token (cause 2): Proposed 51 -> 55 and 55 over two
+  # training seeds, oracle 50 -> 52 and 54 (6 / 2 and 6 / 2 discordant, each p = 0.29).
+  torque_change_token: true
 trainer:
   max_steps: 1500
   batch_size: 32
@@ -42,6 +45,12 @@ controller:
   # only; measured afterwards on the 60 paired eval trials: Proposed 49 -> 51, transport 0.94 ->
   # 0.26 (README).
   gamma: 0.3
+pipeline:
+  # One DAgger round (cause 5; pact.dagger): the first policy drives 48 rollouts the expert
+  # labels, then fine-tunes on both stores for 500 steps (runs_dagger1/). Measured with the token:
+  # phase oracle 52 -> 55 of 60, Proposed 55 -> 53; a 1500-step retrain instead: 56 and 54.
+  dagger_rounds: 1
+  dagger_steps: 500
 eval:
   trials_per_direction: 5
   num_workers: 2

@@ -1,6 +1,7 @@
 # @package _global_
 # The small preset with the paper's settings: FACTR's blur curriculum (start scale 7, held 2/3 of
-# training, then a linear decay), no joint-position token, the EMA factor gamma = 0.1. The same
+# training, then a linear decay), no joint-position or torque-change token, the EMA factor
+# gamma = 0.1, demonstrations only (no DAgger round). The same
 # demonstrations (data.name stays small) and sizes; its runs and report sit under
 # runs/small_paper/. Issue 15 measured each setting against the small preset's fix (README,
 # "Diagnosing the closed-loop gap").
@@ -12,5 +13,8 @@ preset_name: small_paper
 model:
   curriculum: {schedule: linear}
   joint_position_token: false
+  torque_change_token: false
 controller:
   gamma: 0.1
+pipeline:
+  dagger_rounds: 0

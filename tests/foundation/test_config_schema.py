@@ -130,8 +130,13 @@ def test_small_paper_is_the_small_preset_with_the_papers_model_settings() -> Non
     for key in ("data", "trainer", "eval", "sim"):  # the rest is the small preset's
         assert OmegaConf.to_container(small[key]) == OmegaConf.to_container(paper_like[key]), key
     small.model.curriculum.schedule, small.model.joint_position_token = "linear", False
+    assert small.model.torque_change_token and not paper_like.model.torque_change_token
+    small.model.torque_change_token = False
     assert OmegaConf.to_container(small.model) == OmegaConf.to_container(paper_like.model)
     assert (small.controller.gamma, paper_like.controller.gamma) == (0.3, 0.1)  # paper: 0.1
+    # Demonstrations only, as the paper trains; the paper's own preset has no round either.
+    assert (small.pipeline.dagger_rounds, paper_like.pipeline.dagger_rounds) == (1, 0)
+    assert compose("preset=paper").pipeline.dagger_rounds == 0
 
 
 @pytest.mark.parametrize(("override", "named"), [
