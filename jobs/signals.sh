@@ -23,7 +23,10 @@ PY=.venv/bin/python
 CONDITIONS="${CONDITIONS:-proposed,proposed_closed_loop,ablation,factr,fixed_low,fixed_high,force,ensemble,oracle}"
 POPULATIONS="${POPULATIONS:-v2,v2_gentle,v2_firm,v2_quick,v2_hesitant}"
 SWEEP_DIR='${paths.output_dir}/multirun/signals'  # resolved by Hydra in both commands
-common=(preset=small eval.trials_per_direction=15 "$@")
+# The quickstart's final policies: those of its DAgger round (pipeline.dagger_rounds=1 in the
+# small preset; pact.pipeline.round_overrides), not round 0's under runs/.
+last_round=('paths.runs_dir=${paths.output_dir}/runs_dagger1' 'data.aggregate=[small_dagger1]')
+common=(preset=small eval.trials_per_direction=15 "${last_round[@]}" "$@")
 
 $PY -m pact.train +exp=ensemble "${common[@]}"
 for exp in proposed proposed_closed_loop force ensemble; do  # each signal's own thresholds

@@ -25,8 +25,8 @@ model:
   # third encoder token (Proposed 33 -> 49, 21 gained, 5 lost).
   curriculum: {schedule: none}
   joint_position_token: true
-  # The high-passed tau_ext as a fourth token (cause 2): Proposed 51 -> 55 and 55 over two
-  # training seeds, oracle 50 -> 52 and 54 (6 / 2 and 6 / 2 discordant, each p = 0.29).
+  # The high-passed tau_ext as a fourth token (cause 2): over two training seeds Proposed
+  # 51 -> 55 and 55 (6 / 2 discordant each, p = 0.29), phase oracle 50 -> 52 and 54.
   torque_change_token: true
 trainer:
   max_steps: 1500

@@ -94,3 +94,22 @@ def test_one_round_runs_end_to_end_and_a_second_run_skips_it(tmp_path):
     rows = dict(re.findall(r"│ (\w+)\s+│ ([^│]+?)\s+│", second.stdout))
     assert set(rows) == {"collect", "train_proposed", "collect_dagger1", "train_dagger1"}
     assert set(rows.values()) == {"skipped (up to date)"}, rows
+
+
+def test_the_signal_sweep_reads_the_small_presets_last_round(tmp_path):
+    """jobs/signals.sh runs after the quickstart on its final policies: its fixed overrides name
+    the runs and stores the pipeline's last DAgger round wrote."""
+    from pact.pipeline import compose_stage, round_overrides
+
+    script = (ROOT / "jobs" / "signals.sh").read_text()
+    last_round = re.search(r"^last_round=\((.+)\)$", script, re.MULTILINE)
+    assert last_round, "jobs/signals.sh no longer sets last_round"
+    base_overrides = ["preset=small", f"paths.output_dir={tmp_path}"]
+    base = compose_stage(base_overrides, None)
+    expected = compose_stage([*base_overrides, *round_overrides(
+        base, int(base.pipeline.dagger_rounds))], None)
+    script_cfg = compose_stage([*base_overrides, *re.findall(r"'([^']+)'", last_round.group(1))],
+                               None)
+    for cfg in (expected, script_cfg):
+        assert Path(cfg.paths.runs_dir).resolve() == tmp_path.resolve() / "runs_dagger1"
+    assert list(script_cfg.data.aggregate) == list(expected.data.aggregate) == ["small_dagger1"]
