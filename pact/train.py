@@ -51,6 +51,8 @@ def train_hash(cfg: DictConfig, dataset_hash: str) -> str:
                             "accelerator", "devices", "strategy", "num_nodes")}
     if trainer.get("init_from"):  # the starting weights, by what trained them (or their path)
         trainer["init_from"] = policy_fingerprint(_init_policy_dir(cfg))
+    else:  # a fresh start hashes as before the option existed: existing runs stay up to date
+        trainer.pop("init_from", None)
     return config_hash(cfg.model, trainer, cfg.data.augment, dataset_hash, int(cfg.seed))
 
 
