@@ -83,14 +83,14 @@ def _round_stage_overrides(base: DictConfig, overrides: list[str], stage: Stage,
         return [f"data.name={base.data.name}_dagger{round_number}", "data.dagger.policy=auto",
                 f"data.dagger.round={round_number}",
                 f"paths.runs_dir={_round_runs_dir(base, round_number - 1)}"]
+    if base.pipeline.dagger_steps is None:  # a full training from scratch
+        return round_overrides(base, round_number)
     from pact import layout
 
     previous = compose_stage([*overrides, *round_overrides(base, round_number - 1)], stage.exp)
-    extra = []
-    if base.pipeline.dagger_steps is not None:  # fine-tune round r-1's weights
-        extra = [f"trainer.init_from={layout.policy_dir(previous)}",
-                 f"trainer.max_steps={int(base.pipeline.dagger_steps)}"]
-    return [*round_overrides(base, round_number), *extra]
+    return [*round_overrides(base, round_number),  # fine-tune round r-1's weights
+            f"trainer.init_from={layout.policy_dir(previous)}",
+            f"trainer.max_steps={int(base.pipeline.dagger_steps)}"]
 
 
 def plan(overrides: list[str], wanted: list[str]) -> list[PlannedStage]:
