@@ -22,6 +22,7 @@ from pact.cli import entry_point
 from pact.errors import PactError
 from pact.layout import (
     CHECKPOINTS_DIRNAME,
+    CONFIG_NAME,
     ENSEMBLE_RUN,
     POLICY_DIRNAME,
     TRAIN_RECORD_NAME,
@@ -58,9 +59,9 @@ def train_hash(cfg: DictConfig, dataset_hash: str) -> str:
 
 def _init_policy_dir(cfg: DictConfig) -> Path:
     path = Path(str(cfg.trainer.init_from)).expanduser().resolve()
-    if not (path / "config.json").is_file():
+    if not (path / CONFIG_NAME).is_file():
         raise PactError(f"trainer.init_from={cfg.trainer.init_from}: no exported policy there "
-                        f"({path / 'config.json'} is missing)")
+                        f"({path / CONFIG_NAME} is missing)")
     return path
 
 
@@ -79,8 +80,8 @@ def initialise_from(module, cfg: DictConfig) -> None:
         policy = load_policy(path)
     except (OSError, ValueError) as err:
         raise PactError(f"trainer.init_from={path}: {err}") from None
-    if asdict(policy.config) != asdict(module.net.config):
-        theirs, ours = asdict(policy.config), asdict(module.net.config)
+    theirs, ours = asdict(policy.config), asdict(module.net.config)
+    if theirs != ours:
         keys = sorted(k for k in ours if theirs.get(k) != ours[k])
         raise PactError(f"trainer.init_from={path}: its model config differs from this run's "
                         f"in {keys}")
