@@ -48,8 +48,6 @@ from typing import Any
 
 import numpy as np
 
-from pact.errors import PactError
-
 
 def dagger_profile_key(stiffness: str, round_number: int) -> str:
     """The name a DAgger round's trial seeds are derived from (``trial_seed``'s stiffness key):
@@ -206,9 +204,7 @@ def driving_policy_dir(cfg) -> Path | None:
 
 def check_policy_dir(policy_dir: str, key: str = "data.dagger.policy") -> str:
     """The training record's config hash of an exported policy (what a DAgger store depends on)."""
-    from pact.layout import CONFIG_NAME, policy_fingerprint
+    from pact.layout import exported_policy, policy_fingerprint
 
-    if not (Path(policy_dir) / CONFIG_NAME).is_file():
-        raise PactError(f"{key}={policy_dir!r}: no exported policy there ({CONFIG_NAME} "
-                        "missing); train one with python -m pact.train")
-    return policy_fingerprint(policy_dir)
+    exported_policy(policy_dir, key)
+    return policy_fingerprint(policy_dir)  # as given: a hand-made policy's stores keep their hash

@@ -25,7 +25,6 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from pact.cli import entry_point
-from pact.errors import PactError
 from pact.robot.connect import ensure_zeroed_heap
 
 
@@ -69,7 +68,7 @@ def run(cfg: DictConfig) -> Path:
     from pact.control.runtime import PolicyRuntime, RuntimeConfig
     from pact.control.stiffness import gain_controller_from_config
     from pact.data.episode_file import atomic_write_bytes, encode_episode
-    from pact.layout import CONFIG_NAME, resolve_policy_path
+    from pact.layout import exported_policy, resolve_policy_path
     from pact.results import TrialSpec
     from pact.robot.camera import open_camera
     from pact.robot.config import fr3_joint_limits
@@ -79,8 +78,7 @@ def run(cfg: DictConfig) -> Path:
 
     bridge = OmegaConf.to_object(cfg.robot)
     policy_path = resolve_policy_path(cfg)
-    if not (policy_path / CONFIG_NAME).is_file():
-        raise PactError(f"policy={policy_path}: no exported policy there (config.json missing)")
+    exported_policy(policy_path)
     controller = OmegaConf.to_container(cfg.controller, resolve=True)
     controller["safety"]["frozen_image_steps"] = bridge.frozen_image_steps  # a real camera
     thresholds = policy_thresholds(policy_path, cfg) or {}

@@ -24,8 +24,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from pact.cli import entry_point
-from pact.errors import PactError
-from pact.layout import CONFIG_NAME, resolve_policy_path
+from pact.layout import exported_policy, resolve_policy_path
 from pact.utils import atomic_write_json
 
 
@@ -82,8 +81,7 @@ def run(cfg: DictConfig) -> Path:
     from pact.model import load_policy
 
     policy_path = resolve_policy_path(cfg, "cvae")
-    if not (policy_path / CONFIG_NAME).is_file():
-        raise PactError(f"policy {policy_path}: no exported policy there (config.json missing)")
+    exported_policy(policy_path)
     torch.manual_seed(int(cfg.seed))
     policy = load_policy(policy_path)
     datamodule = EpisodeDataModule(cfg)

@@ -31,11 +31,11 @@ from pact.cli import entry_point
 from pact.errors import PactError
 from pact.faults import PROBABILITY_KEYS
 from pact.layout import (
-    CONFIG_NAME,
     RESULTS_MD_NAME,
     RESULTS_NAME,
     TRIALS_DIRNAME,
     eval_dir,
+    exported_policy,
     multirun_job_dir,
     policy_fingerprint,
     resolve_policy_path,
@@ -123,9 +123,7 @@ def _settings(cfg: DictConfig) -> dict[str, Any]:
         settings["gains"] = {"name": str(gains.name), "K": list(gains.k), "D": list(gains.d)}
         return settings
     policy_path = resolve_policy_path(cfg)
-    if not (policy_path / CONFIG_NAME).is_file():
-        raise PactError(f"policy {policy_path}: no exported policy there (config.json missing); "
-                        "train one with python -m pact.train or pass policy=<dir>")
+    exported_policy(policy_path)
     from pact.model import load_policy
 
     try:

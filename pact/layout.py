@@ -161,6 +161,18 @@ def resolve_policy_path(cfg: DictConfig, model_kind: str | None = None) -> Path:
     return policy_dir(cfg, model_kind)
 
 
+def exported_policy(policy_dir: Path | str, key: str = "policy") -> Path:
+    """``policy_dir``, resolved, once it holds an exported policy; else a PactError naming the
+    setting (``key``) that pointed there."""
+    from pact.errors import PactError
+
+    path = Path(policy_dir).expanduser().resolve()
+    if not (path / CONFIG_NAME).is_file():
+        raise PactError(f"{key}={policy_dir}: no exported policy there ({path / CONFIG_NAME} "
+                        "is missing); train one with python -m pact.train or pass policy=<dir>")
+    return path
+
+
 def policy_fingerprint(policy_dir: Path | str) -> str:
     """What identifies an exported policy's weights: its training record's config hash, or its
     path when it has none (a policy made by hand). Eval's and DAgger's config hashes use it."""

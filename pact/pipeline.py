@@ -77,6 +77,15 @@ def round_overrides(base: DictConfig, round_number: int) -> list[str]:
             f"data.aggregate=[{','.join(stores)}]"]
 
 
+def first_training_overrides(base: DictConfig, stage: Stage) -> list[str]:
+    """train_proposed's steps when DAgger rounds follow it (pipeline.first_steps): it only
+    drives round 1's rollouts, and round 1 fine-tunes it."""
+    steps = base.pipeline.first_steps
+    if stage.name != "train_proposed" or steps is None or int(base.pipeline.dagger_rounds) == 0:
+        return []
+    return [f"trainer.max_steps={int(steps)}"]
+
+
 def _round_stage_overrides(base: DictConfig, overrides: list[str], stage: Stage,
                            round_number: int) -> list[str]:
     if stage.module == "collect":  # round r-1's policy drives, the expert labels
@@ -103,7 +112,8 @@ def plan(overrides: list[str], wanted: list[str]) -> list[PlannedStage]:
         if stage.per_round:
             continue
         if stage.name in wanted:
-            planned.append(PlannedStage(stage.name, stage, final if stage.after_dagger else ()))
+            own = final if stage.after_dagger else tuple(first_training_overrides(base, stage))
+            planned.append(PlannedStage(stage.name, stage, own))
         if stage.name == "train_proposed":  # the rounds follow the first training
             for r in range(1, rounds + 1):
                 planned += [PlannedStage(f"{s.name}{r}", s,

@@ -23,12 +23,16 @@ class PipelineConfig:
             FACTR, calibration, evaluation and the report use the last round's.
         dagger_steps: optimiser steps of a round's training, which then starts from round
             r-1's weights (trainer.init_from; null: trainer.max_steps from scratch).
+        first_steps: optimiser steps of the first training (train_proposed) when DAgger rounds
+            follow; that policy only drives round 1's rollouts (null: trainer.max_steps).
+            Without rounds it is the evaluated policy and trains trainer.max_steps.
     """
 
     stages: list[str] = field(default_factory=lambda: list(DEFAULT_STAGES))
     dagger_rounds: int = 0
     dagger_steps: int | None = None
+    first_steps: int | None = None
 
     def __post_init__(self) -> None:
         _at_least("pipeline", self, 0, "dagger_rounds")
-        _at_least("pipeline", self, 1, "dagger_steps")
+        _at_least("pipeline", self, 1, "dagger_steps", "first_steps")

@@ -22,11 +22,11 @@ from pact.cli import entry_point
 from pact.errors import PactError
 from pact.layout import (
     CHECKPOINTS_DIRNAME,
-    CONFIG_NAME,
     ENSEMBLE_RUN,
     POLICY_DIRNAME,
     TRAIN_RECORD_NAME,
     ensemble_enabled,
+    exported_policy,
     multirun_job_dir,
     policy_fingerprint,
     resolve_policy_path,
@@ -58,11 +58,7 @@ def train_hash(cfg: DictConfig, dataset_hash: str) -> str:
 
 
 def _init_policy_dir(cfg: DictConfig) -> Path:
-    path = Path(str(cfg.trainer.init_from)).expanduser().resolve()
-    if not (path / CONFIG_NAME).is_file():
-        raise PactError(f"trainer.init_from={cfg.trainer.init_from}: no exported policy there "
-                        f"({path / CONFIG_NAME} is missing)")
-    return path
+    return exported_policy(str(cfg.trainer.init_from), "trainer.init_from")
 
 
 def initialise_from(module, cfg: DictConfig) -> None:

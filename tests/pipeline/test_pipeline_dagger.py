@@ -63,6 +63,19 @@ def test_rounds_without_dagger_steps_train_from_scratch(tmp_path):
                    for o in steps["train_dagger1"])
 
 
+def test_first_steps_shortens_only_a_first_training_that_rounds_follow(tmp_path):
+    """pipeline.first_steps: the driver of round 1 trains that many steps; FACTR and the
+    rounds keep theirs; without rounds the first training is the evaluated one and keeps
+    trainer.max_steps."""
+    base = ["preset=smoke", f"paths.output_dir={tmp_path}", "pipeline.first_steps=5"]
+    wanted = [s.name for s in STAGES]
+    steps = _by_name(plan([*base, "pipeline.dagger_rounds=1", "pipeline.dagger_steps=7"], wanted))
+    assert steps["train_proposed"] == ["trainer.max_steps=5"]
+    assert "trainer.max_steps=7" in steps["train_dagger1"]
+    assert not any(o.startswith("trainer.max_steps") for o in steps["train_factr"])
+    assert _by_name(plan(base, wanted))["train_proposed"] == []
+
+
 def _pipeline(out: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "WANDB_MODE": "offline", "MPLBACKEND": "Agg",
            "PYTHONPATH": os.pathsep.join([str(DATA_TESTS), os.environ.get("PYTHONPATH", "")])}

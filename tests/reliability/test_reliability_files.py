@@ -108,6 +108,24 @@ def test_damaged_policy_directory_is_refused_naming_the_file(damage, tiny_policy
     assert message in str(caught.value)
 
 
+def test_a_folder_without_an_exported_policy_is_refused_naming_the_setting(tiny_policy_dir,
+                                                                          tmp_path):
+    """Every stage that takes a policy folder (train's init_from, DAgger's driver, eval, deploy,
+    diagnose) checks it with pact.layout.exported_policy: the error names the setting and the
+    missing file."""
+    from pact.dagger import check_policy_dir
+    from pact.layout import CONFIG_NAME, exported_policy
+
+    policy = copy_policy(tiny_policy_dir, tmp_path)
+    assert exported_policy(policy) == policy.resolve()
+    (policy / CONFIG_NAME).unlink()
+    with pytest.raises(PactError, match=rf"^data.dagger.policy={policy}: no exported policy "
+                                        rf"there \({policy.resolve() / CONFIG_NAME} is missing"):
+        check_policy_dir(str(policy))
+    with pytest.raises(PactError, match=rf"^policy={tmp_path / 'nowhere'}: no exported policy"):
+        exported_policy(tmp_path / "nowhere")
+
+
 def test_nonfinite_weights_are_refused(tiny_policy_dir, tmp_path):
     """A tampered tensor full of NaN would make every inference a fault: refuse it at load."""
     from safetensors.torch import load_file, save_file
