@@ -18,3 +18,4 @@ controller:
   gamma: 0.1
 pipeline:
   dagger_rounds: 0
+  first_steps: null  # no round follows: its one training is the evaluated policy (1500 steps)
