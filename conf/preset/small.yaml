@@ -51,11 +51,11 @@ pipeline:
   # phase oracle 52 -> 55 of 60, Proposed 55 -> 53; a 1500-step retrain instead: 56 and 54.
   dagger_rounds: 1
   dagger_steps: 500
-  # The first policy only drives those rollouts, and the round fine-tunes it: 1000 steps, not
-  # trainer.max_steps' 1500, keep the quickstart within its 45 minutes (its 1500-step
-  # quickstart took 56.6 min at edc659e; README). FACTR keeps 1500 from scratch on both stores,
-  # the same number of updates as the fine-tuned policy's 1000 + 500.
-  first_steps: 1000
+  # The first policy only drives those rollouts, and the round fine-tunes it: 750 steps, not
+  # trainer.max_steps' 1500, keep the quickstart within its 45 minutes (with 1500 it took
+  # 56.6 min at edc659e; with 1000 the stages measured at a37a121 projected 45 min; README).
+  # FACTR keeps 1500 from scratch on both stores, more updates than the CVAE's 750 + 500.
+  first_steps: 750
 eval:
   trials_per_direction: 5
   num_workers: 2

@@ -136,7 +136,7 @@ def test_small_paper_is_the_small_preset_with_the_papers_model_settings() -> Non
     assert (small.controller.gamma, paper_like.controller.gamma) == (0.3, 0.1)  # paper: 0.1
     # Demonstrations only, as the paper trains; the paper's own preset has no round either.
     assert (small.pipeline.dagger_rounds, paper_like.pipeline.dagger_rounds) == (1, 0)
-    assert (small.pipeline.first_steps, paper_like.pipeline.first_steps) == (1000, None)
+    assert (small.pipeline.first_steps, paper_like.pipeline.first_steps) == (750, None)
     assert compose("preset=paper").pipeline.dagger_rounds == 0
 
 
