@@ -49,6 +49,7 @@ pipeline:
   # One DAgger round (cause 5; pact.dagger): the first policy drives 48 rollouts the expert
   # labels, then fine-tunes on both stores for 500 steps (runs_dagger1/). Measured with the token:
   # phase oracle 52 -> 55 of 60, Proposed 55 -> 53; a 1500-step retrain instead: 56 and 54.
+  # With the 750-step driver below (ddf1745): oracle 56, Proposed 57.
   dagger_rounds: 1
   dagger_steps: 500
   # The first policy only drives those rollouts, and the round fine-tunes it: 750 steps, not
