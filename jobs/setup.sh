@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Idempotent set-up: .venv with the CPU build torch==2.13.0 first, then pact in editable mode.
+# Idempotent set-up: .venv with the CPU build torch==2.13.0 first, then every package at the
+# version requirements.lock pins, then pact in editable mode.
 # Safe to re-run: an existing, complete .venv is only checked, not rebuilt.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,16 +21,22 @@ if [ ! -x .venv/bin/python ]; then
 fi
 PY=.venv/bin/python
 
-# torch first and pinned: the project's range would otherwise let pip pick a multi-GB CUDA build.
+# pip itself pinned, then torch first and pinned: the lock's torch line (the CPU build) would
+# otherwise be fetched as PyPI's multi-GB CUDA build where no CPU wheel lies on disk.
 if ! "$PY" -c 'import torch, sys; sys.exit(0 if torch.__version__.startswith("2.13.0") else 1)' 2>/dev/null; then
-    "$PY" -m pip install --quiet --upgrade pip
+    "$PY" -m pip install --quiet pip==26.3.1
     "$PY" -m pip install --quiet torch==2.13.0
 fi
 
-# Re-install only when pyproject.toml changed since the last successful install.
+# Exactly the lock (jobs/lock.sh writes it), then pact itself without resolving anything again
+# (no build isolation: the locked setuptools builds it, not whatever is newest that day).
+# Re-install only when pyproject.toml or the lock changed since the last successful install.
 stamp=.venv/.pact-installed
-if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || ! "$PY" -c 'import pact, sim, franky, franky_sim' 2>/dev/null; then
-    "$PY" -m pip install --quiet -e '.[dev,robot]'
+if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || [ requirements.lock -nt "$stamp" ] \
+        || ! "$PY" -c 'import pact, sim, franky, franky_sim' 2>/dev/null; then
+    "$PY" -m pip install --quiet pip==26.3.1
+    "$PY" -m pip install --quiet -r requirements.lock
+    "$PY" -m pip install --quiet --no-deps --no-build-isolation -e .
     touch "$stamp"
 fi
 "$PY" -c 'import torch; assert torch.__version__.startswith("2.13.0"), torch.__version__' || {
