@@ -2,7 +2,7 @@
 # Issue 15's measurement: the quickstart's pipeline, DAgger rounds included, at 15 trials per
 # direction (60 paired seeds per condition) and with the phase oracle (the competence check).
 # Round r: round r-1's policy drives 48 rollouts at the plan's fixed low / high profiles, the
-# scripted expert labels every step (store small_dagger<r>, pact.dagger); the next policy trains
+# scripted expert labels every step (store small_dagger<r>, pact.experiment.dagger); the next policy trains
 # on the expert store plus every round's store into runs_dagger<r>/ (pact.pipeline).
 #
 #   jobs/dagger.sh                                   # the small preset's rounds (1)

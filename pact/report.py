@@ -1,45 +1,12 @@
 """``python -m pact.report``: report.md, figures and videos of a preset's pipeline outputs.
 
-``python -m pact.report sweep=<multirun dir>`` aggregates a Hydra eval sweep instead.
-Everything is built by :mod:`pact.reporting`; this is its entry point.
+The stage is ``pact.reporting.stage.run``; this module only makes it a command.
 """
 
-from __future__ import annotations
+from pact.config.cli import entry_point
+from pact.reporting.stage import run
 
-from pathlib import Path
-
-from omegaconf import DictConfig
-
-from pact.cli import entry_point
-
-
-def up_to_date(cfg: DictConfig) -> bool:
-    """report.json was built from exactly the stage outputs that exist now."""
-    from pact import layout
-    from pact.reporting.build import ReportState, _load_runs
-    from pact.reporting.provenance import provenance_rows, report_hash
-    from pact.utils import read_json
-
-    out = layout.report_dir(cfg)
-    if cfg.get("sweep") or cfg.report.get("sweep"):
-        return False
-    if not ((out / layout.REPORT_MD_NAME).is_file() and (out / layout.REPORT_JSON_NAME).is_file()):
-        return False
-    runs = _load_runs(cfg, ReportState(out_dir=out))
-    digest = report_hash(cfg, provenance_rows(cfg, runs, True))
-    return read_json(out / layout.REPORT_JSON_NAME, "report summary").get("config_hash") == digest
-
-
-def run(cfg: DictConfig) -> Path:
-    from pact.reporting import build_report, build_sweep_report
-
-    sweep = cfg.get("sweep") or cfg.report.get("sweep")
-    path = build_sweep_report(cfg, sweep) if sweep else build_report(cfg)
-    print(f"report: {path}")
-    return path
-
-
-main = entry_point(run)
+main = entry_point(run, "report")
 
 if __name__ == "__main__":
     main()

@@ -151,7 +151,7 @@ class TransportEnv:
         return self._obs, terminated, truncated, dict(self._info)
 
     def outcome(self) -> dict:
-        """What the trial's result needs from the physics (``pact.results.TrialResult``)."""
+        """What the trial's result needs from the physics (``pact.common.results.TrialResult``)."""
         box = self.world.box_state()
         along, perpendicular = self.tracker.displacement(box.position)
         details = {"human_params": self.human_params.as_dict(),

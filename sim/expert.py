@@ -21,8 +21,8 @@ All run the same fixed script for the approach and the lift, then differ:
   from where the wrong move ended: a plan that was wrong for a moment, then corrected.
 - `lateness_s` (any kind): the plan acts that long after the lead was detected: a correct but
   late follower, like a policy whose loop trails the partner.
-- `follow_measured` (DAgger relabelling, pact.dagger): the expert labels states another agent
-  drives, so its plan is re-anchored to the measured state each step. With d the pad's
+- `follow_measured` (DAgger relabelling, pact.experiment.dagger): the expert labels states another
+  agent drives, so its plan is re-anchored to the measured state each step. With d the pad's
   horizontal displacement since the end of the lift (measured, d_z = 0):
   the IK starts from the measured q (the label stays on the robot's own branch of the
   redundant arm); before committing, the expert holds the pad where it is, p_lift + d (it

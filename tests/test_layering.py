@@ -3,7 +3,9 @@
 - the model layer (inference on a robot) loads no Hydra; the control layer (the 500 Hz loop)
   loads no torch, Hydra, OmegaConf or PyBullet: each checked in a fresh interpreter;
 - the simulator (sim/) never imports pact: it is the harness, pact drives it;
-- module-level imports inside pact/ form no cycle (pact.cli and pact.config in particular);
+- every import statement inside pact/ (module level, inside functions, under TYPE_CHECKING)
+  goes down or sideways in LAYERS, and together they form no cycle;
+- the top level of pact/ holds only the ``python -m pact.<verb>`` entry points;
 - no module under pact/ or sim/ is longer than MAX_LINES.
 """
 
@@ -35,7 +37,8 @@ def test_model_layer_loads_no_hydra() -> None:
 
 
 def test_model_config_loads_no_torch() -> None:
-    # pact.config imports the model's dataclasses; every CLI start would pay for torch otherwise.
+    # pact.config.registry imports the model's dataclasses; every CLI start would pay for torch
+    # otherwise.
     assert _loaded_in_fresh_interpreter("import pact.model.config", ("torch", "hydra")) == []
 
 
@@ -112,14 +115,15 @@ def _imported_names(path: Path, module_level: bool) -> list[str]:
     return names
 
 
-def _module_import_graph() -> dict[str, set[str]]:
-    """pact module -> the pact modules its module-level imports load (with their packages)."""
+def _module_import_graph(module_level: bool = True) -> dict[str, set[str]]:
+    """pact module -> the pact modules its imports load (with their packages); module_level:
+    only the imports that run when the module is imported, else every import statement."""
     modules = {_module_name(p): p for p in _python_files("pact")}
     graph: dict[str, set[str]] = {}
     for name, path in modules.items():
         own_packages = {".".join(name.split(".")[:i]) for i in range(1, name.count(".") + 1)}
         edges: set[str] = set()
-        for imported in _imported_names(path, module_level=True):
+        for imported in _imported_names(path, module_level=module_level):
             parts = imported.split(".")
             for i in range(1, len(parts) + 1):
                 target = ".".join(parts[:i])
@@ -159,13 +163,59 @@ def test_the_cycle_finder_finds_cycles() -> None:
 
 def test_cli_and_config_do_not_import_each_other_at_module_level() -> None:
     graph = _module_import_graph()
-    assert "pact.config" not in graph["pact.cli"]
-    assert "pact.cli" not in graph["pact.config"]
+    assert "pact.config.registry" not in graph["pact.config.cli"]
+    assert "pact.config.cli" not in graph["pact.config.registry"]
 
 
-def test_module_level_imports_of_pact_form_no_cycle() -> None:
-    cycle = _find_cycle(_module_import_graph())
-    assert cycle is None, "module-level import cycle: " + " -> ".join(cycle or [])
+def test_imports_of_pact_form_no_cycle_function_level_included() -> None:
+    cycle = _find_cycle(_module_import_graph(module_level=False))
+    assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
+
+
+# Lowest first. A module may import its own layer and the layers below it, never one above.
+# A component's typed config (pact.<package>.config) belongs to the config layer, which
+# assembles them, so it may import only common and control.
+LAYERS = ("common", "control", "config", "data", "model", "training", "reporting", "experiment",
+          "robot", "benchmarks", "<entry points>")
+COMPONENT_CONFIGS = ("pact.model.config", "pact.robot.config")
+
+
+def _layer(module: str) -> int:
+    if module in COMPONENT_CONFIGS:
+        return LAYERS.index("config")
+    parts = module.split(".")
+    if module == "pact" or len(parts) == 2 and parts[1] not in LAYERS:
+        return LAYERS.index("<entry points>")
+    return LAYERS.index(parts[1])
+
+
+def test_every_import_goes_down_the_layers() -> None:
+    upward = [f"{importer} -> {imported} ({LAYERS[_layer(importer)]} < "
+              f"{LAYERS[_layer(imported)]})"
+              for importer, edges in _module_import_graph(module_level=False).items()
+              for imported in sorted(edges)
+              if imported != "pact" and _layer(imported) > _layer(importer)
+              # importing pact.model.config runs pact.model's __init__, which loads only it
+              and not any(c.startswith(imported + ".") and c in edges
+                          for c in COMPONENT_CONFIGS)]
+    assert upward == []
+
+
+def test_the_layer_test_sees_function_level_imports() -> None:
+    graph = _module_import_graph(module_level=False)
+    # pact.experiment.pipeline imports the stage modules inside a function only
+    assert "pact.training.runner" in graph["pact.experiment.pipeline"]
+    assert "pact.training.runner" not in _module_import_graph()["pact.experiment.pipeline"]
+
+
+def test_the_top_level_holds_only_entry_points() -> None:
+    top = sorted(p.stem for p in (ROOT / "pact").glob("*.py") if p.stem != "__init__")
+    not_commands = [name for name in top
+                    if "__main__" not in (ROOT / "pact" / f"{name}.py").read_text()]
+    assert not_commands == [], f"pact/ top-level modules that are not commands: {not_commands}"
+    too_long = {name: n for name in top
+                if (n := len((ROOT / "pact" / f"{name}.py").read_text().splitlines())) > 40}
+    assert too_long == {}, f"entry points should be thin (<= 40 lines): {too_long}"
 
 
 def test_sim_never_imports_pact() -> None:

@@ -1,7 +1,7 @@
 # @package _global_
 # Eval overlay: frequent faults, about 5x faults_light: a flaky sensor cable, an overloaded
 # inference machine. Use as eval=faults_heavy; how it composes and why the package is _global_:
-# see conf/eval/faults_light.yaml. Probabilities per 30 Hz step (keys: pact/faults.py); the
+# see conf/eval/faults_light.yaml. Probabilities per 30 Hz step (keys: pact/experiment/faults.py); the
 # detectors' settings under controller.safety are the same as faults_light's.
 defaults:
   - /eval/default@eval

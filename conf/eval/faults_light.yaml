@@ -11,7 +11,7 @@
 # because the simulator renders a still scene identically). Both are overlaid here, so eval=default
 # and a faulted run differ only in what this file sets.
 # Faults act on the learned-policy loop (pact.control.runtime); `policy=expert|hold|wrong` runs the
-# scripted controller without it and refuses eval.faults. Keys: pact/faults.py. Probabilities
+# scripted controller without it and refuses eval.faults. Keys: pact/experiment/faults.py. Probabilities
 # are per 30 Hz step (a 420-step trial: 0.01 -> about 4 events).
 defaults:
   - /eval/default@eval

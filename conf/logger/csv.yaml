@@ -1,2 +1,2 @@
-# Keys and defaults: pact.schema.LoggerConfig.
+# Keys and defaults: pact.config.stages.LoggerConfig.
 kind: csv

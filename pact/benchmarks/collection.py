@@ -1,7 +1,8 @@
 """Collection speed: expert episodes per minute and bytes per episode file.
 
-Each episode goes through ``pact.collect.record_episode``, the collector's own worker function:
-the expert trial with the camera at 30 Hz (re-seeded when the expert fails), validation, encoding
+Each episode goes through ``pact.experiment.collection.record_episode``, the collector's own worker
+function: the expert trial with the camera at 30 Hz (re-seeded when the expert fails), validation,
+encoding
 at ``data.store_image_size`` with the store's image codec, and the write of the episode file
 (into a temporary directory, deleted afterwards). Figures are for one worker process;
 ``data.num_workers`` processes run side by side.
@@ -21,7 +22,7 @@ from pact.benchmarks.timing import summarise
 
 def bench_collection(data: dict[str, Any], sim_cfg: dict, human_cfg: dict, seed: int,
                      episodes: int) -> dict[str, Any]:
-    from pact.collect import EpisodeJob, EpisodePlan, profile_gains, record_episode
+    from pact.experiment.collection import EpisodeJob, EpisodePlan, profile_gains, record_episode
 
     directions = list(data["directions"])
     stiffness = list(data["stiffness_profiles"])
@@ -31,7 +32,7 @@ def bench_collection(data: dict[str, Any], sim_cfg: dict, human_cfg: dict, seed:
             profile = stiffness[i % len(stiffness)]
             plan = EpisodePlan(profile, directions[i % len(directions)], i, "train")
             job = EpisodeJob(
-                plan=plan, store_dir=store, trial_fn=str(data["trial_fn"]),
+                plan=plan, store_dir=store, kind="demonstration",
                 controller=str(data["controller"]), sim_cfg=sim_cfg, human_cfg=human_cfg,
                 gains=profile_gains(data, profile), base_seed=seed,
                 max_reseeds=int(data["max_reseeds"]), config_hash="bench",

@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from pact import paper
 from pact.benchmarks.timing import summarise, time_calls
+from pact.common import paper
 from pact.control import microbench
 from pact.control.stiffness import AdaptiveStiffness, gain_controller_from_config
 

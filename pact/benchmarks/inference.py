@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from pact import paper
 from pact.benchmarks.sizes import describe, model_config, random_policy
 from pact.benchmarks.timing import set_threads, summarise, time_calls
+from pact.common import paper
 from pact.control.deviation import weighted_sigma
 
 

@@ -17,9 +17,9 @@ from typing import Any
 
 from omegaconf import DictConfig
 
-from pact.bench_config import BENCH_SECTIONS, BenchConfig
-from pact.errors import PactError
-from pact.utils import to_container
+from pact.common.errors import PactError
+from pact.common.utils import to_container
+from pact.config.bench import BENCH_SECTIONS, BenchConfig
 
 SECTIONS = BENCH_SECTIONS
 # Sizes whose CPU figures take seconds per call get fewer repeats (bench.paper_repeats).
@@ -51,7 +51,7 @@ class BenchSettings:
     @classmethod
     def from_config(cls, cfg: DictConfig) -> BenchSettings:
         """From ``cfg.bench``; a key it lacks (or sets to null) takes the default of
-        pact.bench_config.BenchConfig, and BenchConfig's checks name a bad value."""
+        pact.config.bench.BenchConfig, and BenchConfig's checks name a bad value."""
         bench = to_container(cfg.get("bench") or {})
         defaults = BenchConfig()
         values = {key: getattr(defaults, key) if bench.get(key) is None else bench[key]

@@ -5,8 +5,9 @@
   box squeezed between pad and palm).
 - ``scripted_trial``: a whole expert trial with the camera rendered at 30 Hz.
 - ``policy_trial``: a whole evaluation trial of a random-init policy through
-  ``pact.trials.run_policy_trial`` (rendering at 30 Hz, M samples every 4 steps, the adaptive
-  loop). Its action statistics centre the policy's chunks on the home pose (std 0.01 rad), so the
+  ``pact.experiment.trials.run_policy_trial`` (rendering at 30 Hz, M samples every 4 steps, the
+  adaptive loop). Its action statistics centre the policy's chunks on the home pose (std 0.01 rad),
+  so the
   arm holds still rather than flailing into the torque reflex.
 
 Real-time factor = simulated seconds / wall seconds (> 1: faster than real time).
@@ -49,9 +50,9 @@ def _expert_trial(sim_cfg: dict, human_cfg: dict, direction: str, seed: int, ren
                   ) -> dict[str, Any]:
     """An expert trial through the episode runner, instrumented: per-tick, per-step and
     per-frame wall times (``World.tick`` and ``World.render`` timed on this world only)."""
-    from pact.agents import ScriptedAgent
+    from pact.common.results import TrialSpec
     from pact.control.loop import run_episode
-    from pact.results import TrialSpec
+    from pact.experiment.agents import ScriptedAgent
     from sim.env import TransportEnv
 
     started = time.perf_counter()
@@ -147,8 +148,8 @@ def bench_policy_trial(sim_cfg: dict, human_cfg: dict, controller_cfg: dict,
                        model: dict[str, Any], seed: int, direction: str = "right"
                        ) -> dict[str, Any]:
     from pact.benchmarks.sizes import describe, model_config, random_policy, unit_stats
-    from pact.results import TrialSpec
-    from pact.trials import run_policy_trial
+    from pact.common.results import TrialSpec
+    from pact.experiment.trials import run_policy_trial
 
     config = model_config(model, "cvae")
     home_q = np.asarray(sim_cfg["robot"]["home_q"], dtype=float)

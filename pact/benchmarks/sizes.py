@@ -13,9 +13,9 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
-from pact.cli import CONF_DIR
-from pact.errors import PactError
-from pact.utils import to_container
+from pact.common.errors import PactError
+from pact.common.utils import to_container
+from pact.config.cli import CONF_DIR
 
 
 def compose_preset(name: str) -> DictConfig:
@@ -24,7 +24,7 @@ def compose_preset(name: str) -> DictConfig:
     from hydra.core.global_hydra import GlobalHydra
     from hydra.errors import HydraException
 
-    import pact.config  # noqa: F401  (registers the typed schema)
+    import pact.config.registry  # noqa: F401  (registers the typed schema)
 
     overrides = [f"preset={name}"]
     try:

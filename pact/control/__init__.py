@@ -13,7 +13,7 @@ The same code drives the simulated and (in principle) a real FR3:
 - ``recorder``: ``EpisodeRecorder``, one row per 30 Hz step for datasets and traces;
 - ``replay``: ``ReplayRobot``, a recorded episode as a robot (offline calibration);
 - ``profiles``: the paper's Table I gains.
-- ``config``: the typed ``controller`` config section (plain dataclasses; ``pact.config``
+- ``config``: the typed ``controller`` config section (plain dataclasses; ``pact.config.registry``
   registers them with Hydra).
 """
 

@@ -1,9 +1,10 @@
 """The typed ``controller`` config section: the action-deviation signal, the gains and the loop.
 
-Plain dataclasses (no Hydra, no OmegaConf): ``pact.config`` registers them in Hydra's ConfigStore,
-so a misspelt key or a wrong type fails while composing, and ``validate_config`` builds them
+Plain dataclasses (no Hydra, no OmegaConf): ``pact.config.registry`` registers them in Hydra's
+ConfigStore, so a misspelt key or a wrong type fails while composing, and ``validate_config``
+builds them
 (``OmegaConf.to_object``), which runs the range checks of ``__post_init__``. The defaults are the
-paper's (``pact.paper``, Table I from ``pact.control.profiles``); the YAML files under
+paper's (``pact.common.paper``, Table I from ``pact.control.profiles``); the YAML files under
 ``conf/controller/`` only pick the schema, the profiles and the name. Code that runs the loop
 reads the resolved mapping (``gain_controller_from_config``, ``RuntimeConfig.from_mapping``).
 """
@@ -14,7 +15,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from pact import paper
+from pact.common import paper
 from pact.control.deviation import DEFAULT_EPS
 from pact.control.profiles import NUM_JOINTS, TABLE_I
 from pact.control.signals import ALPHA_MAPS, SIGNAL_KINDS

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from pact import paper
+from pact.common import paper
 
 DEFAULT_EPS = 1e-8
 

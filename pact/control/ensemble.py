@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pact import paper
+from pact.common import paper
 
 
 def ensemble_weights(num_predictions: int, decay: float) -> np.ndarray:

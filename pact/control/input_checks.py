@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pact.control.config import SafetyConfig
 from pact.control.profiles import NUM_JOINTS
-from pact.control.runtime_config import RuntimeConfig
 
 # The faults of the torque input: a step with one of them has no usable tau_ext.
 TORQUE_FAULTS = ("missing_torque", "nonfinite_torque", "torque_out_of_range")
@@ -19,7 +19,7 @@ class InputChecks:
     """Torque: missing, non-finite, beyond the plausible range. Image: missing, non-finite,
     black, frozen (``frozen_image_steps`` identical consecutive frames; the only state kept)."""
 
-    def __init__(self, config: RuntimeConfig) -> None:
+    def __init__(self, config: SafetyConfig) -> None:
         self.config = config
         self.torque_limit = (
             None if config.external_torque_limit is None

@@ -17,7 +17,7 @@ Per 30 Hz step n (``run_step``)::
 An **agent** (``Agent``) is anything with ``reset(obs)``, ``act(step, obs) -> q_target (7,)`` and
 ``gains(tick) -> (K (7,), D (7,))``; optionally ``signal() -> (sigma_norm, alpha)`` and
 ``summary() -> dict`` (events, latencies) for the record. ``PolicyRuntime`` (the learned policies)
-and ``pact.agents.ScriptedAgent`` (expert, hold, wrong) implement it.
+and ``pact.experiment.agents.ScriptedAgent`` (expert, hold, wrong) implement it.
 
 A **robot** (``Robot``) has ``control_hz``, ``obs_hz``, ``reset(seed, options) -> (obs, info)``,
 ``commanded_position`` (the joint target it holds now), ``apply_tick(q_d, K, D) -> stopped``,
@@ -36,7 +36,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from pact.results import TrialResult, TrialSpec
+from pact.common.results import TrialResult, TrialSpec
 
 
 class Agent(Protocol):

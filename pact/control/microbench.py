@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from pact import paper
+from pact.common import paper
 from pact.control.profiles import HIGH_D, HIGH_K, LOW_D, LOW_K
 from pact.control.stiffness import AdaptiveStiffness
 

@@ -6,20 +6,21 @@
     q_target = runtime.act(step, obs)           # 30 Hz: on_observation(...) then joint_target(step)
     K, D = runtime.gains(tick)                  # 500 Hz: between the low and high profiles
 
-``act`` is ``on_observation(step, image, external_torque)`` (may run one inference) followed by
+``act`` is ``on_observation(step, image, external_torque, joint_position)`` (may run one
+inference on that step's ``Observation``) followed by
 ``joint_target(step)`` (always finite, within the joint limits); the tick schedule and the q_d
 interpolation belong to ``pact.control.loop``.
 
-What happens inside, with the paper's defaults (all ``RuntimeConfig`` fields):
+What happens inside, with the paper's defaults (``RuntimeConfig``: the controller's own config):
 
-- Inference every 4 observation steps: ``sample_fn`` gives M chunks (M, k+1, d_a) in normalised
-  action space. All M go to the gain controller's ``observe`` (the action-deviation signal);
+- Inference every 4 observation steps: ``sample_fn(observation)`` gives M chunks (M, k+1, d_a)
+  in normalised action space. All M go to the gain controller's ``observe`` (the action-deviation
+  signal);
   sample 0 is the control candidate, de-normalised and stored (30 steps) in the ensembler.
   With ``execute_prior_mean`` it gives M + 1: row 0 (the prior-mean chunk) is the candidate and
   rows 1..M drive the signal.
-- At every step a usable tau_ext advances ``observed_torque_change`` (tau_ext minus its 1 s
-  baseline, pact.control.torque_change), which a ``sample_fn`` passes to a policy with
-  model.torque_change_token, as it passes ``observed_joint_position``.
+- At every step a usable tau_ext advances the torque change (tau_ext minus its 1 s baseline,
+  pact.control.torque_change); the step's ``Observation`` carries it with the measured q.
 - Every 12 steps (400 ms) a 12-step segment of ensembled targets is dispatched; the targets
   served until the next dispatch come from that segment.
 - Optionally a result is applied only after its latency (``delay_by_latency``), as a real robot
@@ -53,6 +54,7 @@ import numpy as np
 
 from pact.control.ensemble import TemporalEnsembler
 from pact.control.input_checks import TORQUE_FAULTS, InputChecks
+from pact.control.observation import Observation
 from pact.control.profiles import NUM_JOINTS
 from pact.control.runtime_config import RuntimeConfig
 from pact.control.stiffness import AdaptiveStiffness, FixedGains
@@ -81,7 +83,7 @@ OTHER_EVENTS = (
     "fault_step",  # a step with at least one fault
 )
 
-SampleFn = Callable[[Any, np.ndarray], np.ndarray]
+SampleFn = Callable[[Observation], np.ndarray]  # -> (M[+1], k+1, d_a) normalised chunks
 DenormalizeFn = Callable[[np.ndarray], np.ndarray]
 
 
@@ -134,6 +136,7 @@ class PolicyRuntime:
         self.denormalize_fn = denormalize_fn
         self.gain_controller = gains
         self.config = config or RuntimeConfig()
+        self.controller = self.config.controller  # the one source of rates, M, periods, safety
         self.joint_lower = np.asarray(joint_lower, dtype=np.float64)
         self.joint_upper = np.asarray(joint_upper, dtype=np.float64)
         for name, limit in (("joint_lower", self.joint_lower), ("joint_upper", self.joint_upper)):
@@ -142,20 +145,18 @@ class PolicyRuntime:
         if np.any(self.joint_lower > self.joint_upper):
             raise ValueError(f"joint_lower {self.joint_lower} exceeds joint_upper "
                              f"{self.joint_upper}")
-        self.input_checks = InputChecks(self.config)
+        self.input_checks = InputChecks(self.controller.safety)
         self.clock = clock
         self.ensembler = TemporalEnsembler(
-            self.config.ensemble_decay, self.config.ensemble_window,
-            self.config.ensemble_max_predictions,
-        )
+            self.controller.ensemble.decay, self.controller.ensemble.window,
+        self.controller.ensemble.max_predictions, )
         self.events: Counter[str] = Counter()
         self.log: list[StepRecord] = []
         self.latencies_s: list[float] = []
-        self.observed_joint_position: np.ndarray | None = None
         # tau_ext minus its slow baseline, for a policy with model.torque_change_token; the
         # runtime keeps it at every 30 Hz step (inference reads it only every fourth).
         self.torque_change_filter = TorqueChangeFilter()
-        self.observed_torque_change: np.ndarray | None = None
+        self.last_observation: Observation | None = None  # the latest step's, for the record
         self._ready = False
 
     # ------------------------------------------------------------------ trial lifecycle
@@ -180,7 +181,8 @@ class PolicyRuntime:
         self._last_step: int | None = None
         self.input_checks.reset()
         self.torque_change_filter.reset()
-        self.observed_torque_change = None
+        self._torque_change: np.ndarray | None = None
+        self.last_observation = None
         self._sigma_norm = math.nan  # the latest applied result's sigma_norm, for the record
         self._ready = True
 
@@ -195,8 +197,8 @@ class PolicyRuntime:
     ) -> StepRecord:
         """Take the observation of ``step``; run inference and dispatch when due.
 
-        ``joint_position`` (7,) rad is kept as ``observed_joint_position`` for a ``sample_fn``
-        whose policy reads it (model.joint_position_token); the runtime itself never uses it.
+        ``joint_position`` (7,) rad goes into the step's ``Observation`` for a policy that
+        reads it (model.joint_position_token); the runtime's own logic does not use it.
         ``extra_delay_steps`` delays this step's inference result further (fault injection).
         Returns this step's log record (also appended to ``log``).
         """
@@ -205,7 +207,6 @@ class PolicyRuntime:
         if self._last_step is not None and step <= self._last_step:
             raise ValueError(f"step {step} after step {self._last_step}: steps must increase")
         self._last_step = step
-        self.observed_joint_position = joint_position
         record = StepRecord(step)
         self.log.append(record)
 
@@ -213,7 +214,9 @@ class PolicyRuntime:
         inputs_valid = self._check_inputs(image, external_torque, record)
         if not set(record.faults) & set(TORQUE_FAULTS):
             # a usable tau_ext advances the baseline; a faulty one leaves it where it was
-            self.observed_torque_change = self.torque_change_filter.update(external_torque)
+            self._torque_change = self.torque_change_filter.update(external_torque)
+        observation = Observation(image, external_torque, joint_position, self._torque_change)
+        self.last_observation = observation
 
         if self._inference_due_step is None or step >= self._inference_due_step:
             if not inputs_valid:
@@ -221,11 +224,11 @@ class PolicyRuntime:
             elif self._in_flight:
                 self.events["inference_deferred"] += 1
             else:
-                self._infer(step, image, external_torque, extra_delay_steps, record)
-                self._inference_due_step = step + self.config.inference_every
+                self._infer(step, observation, extra_delay_steps, record)
+                self._inference_due_step = step + self.controller.inference_every
                 self._apply_arrived_results(step, record)  # a result without delay lands now
 
-        holding = bool(record.faults) and self.config.hold_on_fault
+        holding = bool(record.faults) and self.controller.safety.hold_on_fault
         if record.faults:
             self.events["fault_step"] += 1
             self.gain_controller.fault()
@@ -308,15 +311,14 @@ class PolicyRuntime:
     def _infer(
         self,
         step: int,
-        image: np.ndarray,
-        external_torque: np.ndarray,
+        observation: Observation,
         extra_delay_steps: int,
         record: StepRecord,
     ) -> None:
         record.inference = True
         start = self.clock()
         try:
-            chunks = self.sample_fn(image, external_torque)
+            chunks = self.sample_fn(observation)
         except Exception as error:  # the loop goes on; KeyboardInterrupt still stops it
             record.error = f"{type(error).__name__}: {error}"
             self._fault("inference_error", record)
@@ -343,13 +345,14 @@ class PolicyRuntime:
             return
         self.events["inference"] += 1
         delay = int(extra_delay_steps)
-        if self.config.delay_by_latency:
-            applied = latency if self.config.inference_latency_s is None \
-                else self.config.inference_latency_s
-            delay += math.floor(applied * self.config.obs_hz)
-        late = self.config.late_after_steps is not None and delay > self.config.late_after_steps
+        if self.config.latency.delay_by_latency:
+            fixed = self.config.latency.inference_latency_s
+            applied = latency if fixed is None else fixed
+            delay += math.floor(applied * self.controller.rates.obs_hz)
+        late_after = self.controller.safety.late_after_steps
+        late = late_after is not None and delay > late_after
         self._in_flight.append(_InFlight(step, step + delay, chunks, joint_chunk, late,
-                                         np.asarray(external_torque, dtype=np.float64)))
+                                         np.asarray(observation.external_torque, dtype=np.float64)))
 
     def _check_chunk_shape(self, chunks: np.ndarray) -> None:
         # A wrong shape is a wiring bug, not a sensor fault: fail loudly.
@@ -359,7 +362,7 @@ class PolicyRuntime:
         if extra and chunks.shape[0] < 2:
             raise ValueError(f"execute_prior_mean: sample_fn must return the prior-mean chunk and "
                              f"M >= 1 samples, got {chunks.shape}")
-        expected = self.config.num_samples
+        expected = self.controller.num_samples
         if expected is not None and chunks.shape[0] != expected + extra:
             raise ValueError(
                 f"sample_fn returned {chunks.shape[0]} chunks, controller.num_samples={expected}"
@@ -381,9 +384,9 @@ class PolicyRuntime:
     def _dispatch(self, step: int, record: StepRecord) -> None:
         self.ensembler.prune(step)
         self._segment = {
-            s: self.ensembler.target(s) for s in range(step, step + self.config.dispatch_every)
+            s: self.ensembler.target(s) for s in range(step, step + self.controller.dispatch_every)
         }
-        self._dispatch_due_step = step + self.config.dispatch_every
+        self._dispatch_due_step = step + self.controller.dispatch_every
         # Nothing to send yet (no result has arrived): try again at the next step.
         self._redispatch = all(target is None for target in self._segment.values())
         if not self._redispatch:

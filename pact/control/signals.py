@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from pact import paper
+from pact.common import paper
 from pact.control.deviation import DEFAULT_EPS, ActionDeviationSignal, SmoothedSignal
 from pact.control.profiles import NUM_JOINTS
 

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from pact import paper
+from pact.common import paper
 from pact.control.deviation import DEFAULT_EPS, SmoothedSignal
 from pact.control.profiles import NUM_JOINTS
 from pact.control.signals import ALPHA_MAPS, HysteresisBand, make_signal

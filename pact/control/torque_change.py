@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pact import paper
+from pact.common import paper
 
 TIME_CONSTANT_S = 1.0  # T of the baseline (module docstring)
 STEP_S = 1.0 / paper.OBS_HZ  # the observation step the filter runs at

@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 import torch
 
-from pact.schema import DataAugmentConfig
+from pact.config.stages import DataAugmentConfig
 
 # The typed data.augment section's defaults; the runtime form below differs only in being frozen
 # with tuples, and in enabled=False when no mapping is given.

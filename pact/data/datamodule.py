@@ -235,7 +235,7 @@ def _select(cfg: DictConfig, key: str, default: Any = None, required: bool = Tru
 def aggregate_store_dirs(cfg: DictConfig) -> list[Path]:
     """The stores ``data.aggregate`` names, found as ``data.name``'s is (``store_dir_of``:
     under paths.data_dir, with the harness suffix)."""
-    from pact.layout import harness_suffix
+    from pact.common.layout import harness_suffix
 
     names = list(_select(cfg, "data.aggregate", default=[], required=False) or [])
     return [store_dir_of(cfg).parent / f"{name}{harness_suffix(cfg)}" for name in names]

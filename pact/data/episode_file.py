@@ -39,8 +39,8 @@ from typing import Any
 import cv2
 import numpy as np
 
+from pact.common.errors import PactError
 from pact.data.transforms import resize_image
-from pact.errors import PactError
 
 # The episode record contract (docs/architecture.md): key -> (trailing shape, dtype).
 RECORD_SPEC: dict[str, tuple[tuple[int, ...], np.dtype]] = {

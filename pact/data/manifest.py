@@ -18,9 +18,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pact.common.layout import MANIFEST_NAME, STATS_NAME, TIMINGS_NAME  # noqa: F401  (re-exported)
+from pact.common.utils import load_json
 from pact.data.episode_file import DatasetError, EpisodeReader, atomic_write_bytes, sha256_file
-from pact.layout import MANIFEST_NAME, STATS_NAME, TIMINGS_NAME  # noqa: F401  (re-exported)
-from pact.utils import load_json
 
 MANIFEST_FORMAT = "pact-episode-store"
 MANIFEST_VERSION = 1
@@ -68,8 +68,9 @@ class EpisodePlan:
 def store_dir_of(cfg: Any) -> Path:
     """``${paths.data_dir}/<data.name>`` (data_dir defaults to ``${paths.output_dir}/data``),
     ``<data.name>_<harness>`` for a harness other than the default (v2): demonstrations recorded
-    with another partner model are another store (``pact.layout.run_group`` names runs alike)."""
-    from pact.layout import harness_suffix
+    with another partner model are another store (``pact.common.layout.run_group`` names runs
+    alike)."""
+    from pact.common.layout import harness_suffix
 
     paths = cfg.paths
     data_dir = paths.data_dir if "data_dir" in paths else Path(str(paths.output_dir)) / "data"

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from pact import paper
+from pact.common import paper
 
 DEFAULT_DIRECTIONS = paper.DIRECTIONS
 DEFAULT_STIFFNESS_PROFILES = paper.STIFFNESS_PROFILES

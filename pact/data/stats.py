@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pact.utils import load_json
+from pact.common.utils import load_json
 
 # A joint that never moved in the training split would divide by zero; its std is floored.
 MIN_STD = 1e-3

@@ -29,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from pact.common.errors import PactError
+from pact.common.utils import git_commit
 from pact.data.episode_file import DatasetError, EpisodeReader, atomic_write_bytes, sha256_file
 from pact.data.manifest import (
     MANIFEST_NAME,
@@ -44,8 +46,6 @@ from pact.data.manifest import (
     write_manifest,
 )
 from pact.data.stats import NormStats
-from pact.errors import PactError
-from pact.utils import git_commit
 
 log = logging.getLogger(__name__)
 

@@ -2,7 +2,7 @@
 
 Inference needs only this package: ``load_policy(dir).sample(image, torque, num_samples=M)``.
 The torch parts load on first use, so reading the config (``pact.model.config``, which the Hydra
-schema in ``pact.config`` imports) does not import torch.
+schema in ``pact.config.registry`` imports) does not import torch.
 """
 
 from __future__ import annotations

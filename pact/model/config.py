@@ -1,9 +1,9 @@
 """The model configuration: one plain dataclass tree, the typed ``model`` config section.
 
 The dataclasses are the defaults (the paper's sizes, FACTR's base architecture, from
-``pact.paper``); ``conf/model/*.yaml`` only name the kind and presets shrink the sizes.
-``pact.config`` registers ``ModelConfig`` as the schema of ``cfg.model``, so a bad key or type
-fails while composing and ``__post_init__``'s checks run before a stage starts. The same
+``pact.common.paper``); ``conf/model/*.yaml`` only name the kind and presets shrink the sizes.
+``pact.config.registry`` registers ``ModelConfig`` as the schema of ``cfg.model``, so a bad key or
+type fails while composing and ``__post_init__``'s checks run before a stage starts. The same
 dictionary travels in Lightning checkpoints (as a hyper-parameter) and in the exported policy's
 ``config.json``, so inference rebuilds exactly the network that was trained.
 """
@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
-from pact import paper
+from pact.common import paper
 
 MODEL_KINDS = ("cvae", "deterministic")
 REC_REDUCTIONS = ("mean", "sum_steps")

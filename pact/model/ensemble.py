@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pact.layout import CONFIG_NAME, TRAIN_RECORD_NAME
-from pact.utils import atomic_write_json, config_hash, load_json, read_json
+from pact.common.layout import CONFIG_NAME, TRAIN_RECORD_NAME
+from pact.common.utils import atomic_write_json, config_hash, load_json, read_json
 
 ENSEMBLE_KEY = "ensemble"
 
@@ -71,16 +71,16 @@ class EnsemblePolicy:
         return self.members[0].denormalize(chunk)
 
 
-def load_ensemble(path: str | Path, device: str | torch.device = "cpu") -> EnsemblePolicy:
-    from pact.model.policy import load_policy
-
+def load_ensemble(path: str | Path, device: str | torch.device, load_member) -> EnsemblePolicy:
+    """The ensemble directory ``path``; ``load_member(dir, device)`` loads one member policy
+    (``pact.model.policy.load_policy`` passes itself, so this module never imports it)."""
     path = Path(path)
     spec = load_json(path / CONFIG_NAME, "policy config")[ENSEMBLE_KEY]
     members = spec.get("members") if isinstance(spec, dict) else None
     if not isinstance(members, list) or not all(isinstance(m, str) for m in members):
         raise ValueError(f"{path / CONFIG_NAME}: ensemble.members must be a list of member "
                          "directories")
-    return EnsemblePolicy([load_policy(path / m, device) for m in members],
+    return EnsemblePolicy([load_member(path / m, device) for m in members],
                           source=str(path / CONFIG_NAME))
 
 

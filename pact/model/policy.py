@@ -22,12 +22,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from pact.common.layout import CONFIG_NAME, STATS_NAME, WEIGHTS_NAME
+from pact.common.utils import load_json
 from pact.data.stats import NormStats
 from pact.data.transforms import image_to_chw_float, resize_image
-from pact.layout import CONFIG_NAME, STATS_NAME, WEIGHTS_NAME
 from pact.model.config import ModelConfig
 from pact.model.policy_net import PolicyNet
-from pact.utils import load_json
 
 FORMAT_VERSION = 1
 WEIGHTS_FILE, CONFIG_FILE, STATS_FILE = WEIGHTS_NAME, CONFIG_NAME, STATS_NAME
@@ -84,7 +84,7 @@ def load_policy(path: str | Path, device: str | torch.device = "cpu") -> Policy:
     if isinstance(raw, dict) and "ensemble" in raw:  # N members, no weights of its own
         from pact.model.ensemble import load_ensemble
 
-        return load_ensemble(path, device)
+        return load_ensemble(path, device, load_policy)
     valid = isinstance(raw, dict) and "model" in raw
     if not valid or raw.get("format_version") != FORMAT_VERSION:
         raise ValueError(f"{config_path}: expected format_version {FORMAT_VERSION} and a 'model' "

@@ -12,16 +12,25 @@ figures; report.md's text is pact.reporting.sections, the inputs' table pact.rep
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from pact import layout
-from pact.errors import PactError
-from pact.paper import SIGMA_THRESHOLDS
+from pact.common import layout
+from pact.common.errors import PactError
+from pact.common.paper import SIGMA_THRESHOLDS
+from pact.common.results import Calibration, TrialResult
+from pact.common.utils import (
+    atomic_write_json,
+    atomic_write_text,
+    git_commit,
+    read_json,
+    to_container,
+)
+from pact.config.stages import ReportConfig
 from pact.reporting import analysis, figures, tables
 from pact.reporting.inputs import (
     CONDITION_LABELS,
@@ -33,10 +42,8 @@ from pact.reporting.inputs import (
 )
 from pact.reporting.provenance import provenance_rows, report_hash
 from pact.reporting.sections import render_report_markdown
+from pact.reporting.state import ReportState
 from pact.reporting.video import write_trial_video
-from pact.results import Calibration, TrialResult
-from pact.schema import ReportConfig
-from pact.utils import atomic_write_json, atomic_write_text, git_commit, read_json, to_container
 
 log = logging.getLogger(__name__)
 
@@ -65,20 +72,6 @@ def report_options(cfg: DictConfig) -> ReportConfig:
     """``cfg.report`` as the typed ``ReportConfig`` (its defaults where the tree sets nothing)."""
     given = OmegaConf.select(cfg, "report", default=None) or {}
     return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(ReportConfig), given))
-
-
-@dataclass
-class ReportState:
-    """What build_report collects on its way, for report.md and report.json."""
-
-    out_dir: Path
-    missing: list[str] = field(default_factory=list)
-    notes: list[str] = field(default_factory=list)
-    figures: dict[str, Path] = field(default_factory=dict)
-    videos: dict[str, Path] = field(default_factory=dict)
-
-    def rel(self, path: Path) -> str:
-        return str(Path(path).relative_to(self.out_dir))
 
 
 def build_report(cfg: DictConfig) -> Path:
@@ -148,7 +141,7 @@ def _load_mechanism(cfg: DictConfig, state: ReportState) -> dict[str, Any] | Non
 
 
 def _load_calibration(cfg: DictConfig, state: ReportState) -> Calibration | None:
-    from pact.calibrate import calibration_file
+    from pact.common.thresholds import calibration_file
 
     path = layout.policy_dir(cfg, "cvae") / calibration_file(cfg)
     if not path.is_file():
@@ -310,7 +303,7 @@ def _summary_json(cfg: DictConfig, state: ReportState,
             "mean_peak_abs_external_torque": s.mean_peak_torque,
         }
     return {
-        "preset": str(cfg.preset_name),
+        "preset": layout.preset_label(cfg),
         "conditions": conditions,
         "paper_ordering_reproduced": reproduced,
         "calibration": None if calibration is None else {
@@ -332,10 +325,10 @@ def _log(cfg: DictConfig, state: ReportState,
          summaries: dict[str, tables.ConditionSummary]) -> None:
     if "logger" not in cfg:
         return
-    from pact.loggers import StageLogger
+    from pact.common.loggers import StageLogger
 
     save_dir = Path(str(OmegaConf.select(cfg, "logger.dir", default=state.out_dir)))
-    logger = StageLogger(cfg, f"report-{cfg.preset_name}", save_dir / "report")
+    logger = StageLogger(cfg, f"report-{layout.preset_label(cfg)}", save_dir / "report")
     try:
         directions = tables.ordered_directions(list(summaries.values()))
         if summaries:

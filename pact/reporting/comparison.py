@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from pact.common.results import mcnemar_exact, paired_discordance
 from pact.reporting.figures import plt, save_figure
 from pact.reporting.stats import format_interval, wilson_interval
-from pact.results import mcnemar_exact, paired_discordance
 
 CONDITION_KEY = "exp"  # the swept key naming the condition (+exp=...)
 

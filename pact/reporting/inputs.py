@@ -3,7 +3,7 @@
 The formats are the contracts of docs/architecture.md: ``results.json`` and
 ``traces/trial_NNN.npz`` (eval), ``calibration.json`` (calibrate), ``manifest.json`` (collect).
 A file that is absent is the caller's business (the report lists it as missing); a file that is
-there but malformed is a :class:`~pact.cli.PactError`.
+there but malformed is a :class:`~pact.config.cli.PactError`.
 """
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from pact.errors import PactError
-from pact.layout import RESULTS_NAME
-from pact.results import Calibration, EvalResults, TrialResult, fail
-from pact.utils import read_json
+from pact.common.errors import PactError
+from pact.common.layout import RESULTS_NAME
+from pact.common.results import Calibration, EvalResults, TrialResult, fail
+from pact.common.utils import read_json
 
 # The three conditions of the paper's Table II, in its row order.
 CONDITIONS = ("proposed", "ablation", "factr")
@@ -45,7 +45,7 @@ class EvalRun:
 
 
 def load_results(path: Path) -> EvalRun:
-    """Load ``results.json`` (``pact.results.EvalResults``); PactError names file and key."""
+    """Load ``results.json`` (``pact.common.results.EvalResults``); PactError names file and key."""
     path = Path(path)
     data = read_json(path, RESULTS_NAME)
     results = EvalResults.from_json(data, path)
@@ -85,7 +85,7 @@ def load_trace(path: Path) -> dict[str, np.ndarray]:
 
 
 def load_calibration_file(path: Path) -> Calibration:
-    """``calibration.json`` (pact.calibrate), checked (``pact.results.Calibration``)."""
+    """``calibration.json`` (pact.calibrate), checked (``pact.common.results.Calibration``)."""
     path = Path(path)
     return Calibration.from_json(read_json(path, "calibration.json"), path)
 

@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from pact.common.results import TrialResult, mcnemar_exact, paired_discordance, summarise
 from pact.reporting.markdown import render_table
-from pact.results import TrialResult, mcnemar_exact, paired_discordance, summarise
 
 PHYSICAL_FAILURES = ("torque_limit", "wrong_direction")
 COSTS = {"pause_sag_mm": ("pad sag holding the box", 1.0, "mm"),

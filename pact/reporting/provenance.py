@@ -11,10 +11,10 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from pact import layout
+from pact.common import layout
+from pact.common.utils import config_hash, output_dir
 from pact.data.episode_file import sha256_file
 from pact.reporting.inputs import CONDITIONS, EvalRun, read_provenance
-from pact.utils import config_hash, output_dir
 
 
 def provenance_rows(cfg: DictConfig, runs: dict[str, EvalRun], have_manifest: bool
@@ -54,5 +54,5 @@ def _under_output_dir(cfg: DictConfig, path: Path) -> str:
 def report_hash(cfg: DictConfig, provenance: list[list[str]]) -> str:
     """This stage's config hash: its own options plus the config hash and content digest of
     every input it read."""
-    return config_hash(cfg.get("report"), str(cfg.preset_name),
+    return config_hash(cfg.get("report"), layout.preset_label(cfg),
                        [(row[2], row[4]) for row in provenance])

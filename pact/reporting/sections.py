@@ -7,23 +7,21 @@ still gives a readable report. The paper's numbers beside the simulation's are c
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from omegaconf import DictConfig
 
-from pact.layout import CALIBRATION_NAME
-from pact.paper import CALIBRATION_EPISODES, CALIBRATION_MARGINS, SIGMA_THRESHOLDS
+from pact.common import layout
+from pact.common.layout import CALIBRATION_NAME
+from pact.common.paper import CALIBRATION_EPISODES, CALIBRATION_MARGINS, SIGMA_THRESHOLDS
+from pact.common.results import Calibration
+from pact.common.utils import git_commit
 from pact.reporting import analysis, tables
 from pact.reporting.inputs import CONDITION_LABELS, CONDITIONS, EvalRun
 from pact.reporting.markdown import render_table
 from pact.reporting.provenance import report_hash
-from pact.results import Calibration
-from pact.utils import git_commit
-
-if TYPE_CHECKING:  # build imports this module; the state is only annotated here
-    from pact.reporting.build import ReportState
-
+from pact.reporting.state import ReportState
 
 
 def render_report_markdown(cfg: DictConfig, state: ReportState, runs: dict[str, EvalRun],
@@ -34,7 +32,7 @@ def render_report_markdown(cfg: DictConfig, state: ReportState, runs: dict[str, 
                            provenance: list[list[str]],
                            mechanism: dict[str, Any] | None = None) -> str:
     """report.md: missing inputs, the Table II analogue, then one section per topic."""
-    preset = str(cfg.preset_name)
+    preset = layout.preset_label(cfg)
     out: list[str] = [f"# pact report: preset `{preset}`", ""]
     if state.missing:
         out += ["## Missing inputs", "",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pact.results import wilson_interval
+from pact.common.results import wilson_interval
 
 __all__ = ["format_interval", "intervals_overlap", "wilson_interval"]
 

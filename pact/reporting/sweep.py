@@ -17,15 +17,15 @@ import numpy as np
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
-from pact.errors import PactError
-from pact.layout import RESULTS_NAME, SWEEP_JSON_NAME, SWEEP_MD_NAME
+from pact.common.errors import PactError
+from pact.common.layout import RESULTS_NAME, SWEEP_JSON_NAME, SWEEP_MD_NAME
+from pact.common.utils import atomic_write_json, atomic_write_text, git_commit
+from pact.config.stages import ReportConfig
 from pact.reporting import comparison, tables
 from pact.reporting.figures import plt, save_figure
 from pact.reporting.inputs import EvalRun, load_results
 from pact.reporting.markdown import render_table
 from pact.reporting.stats import format_interval, wilson_interval
-from pact.schema import ReportConfig
-from pact.utils import atomic_write_json, atomic_write_text, git_commit
 
 
 @dataclass
@@ -244,7 +244,7 @@ def _log_sweep(cfg: DictConfig, name: str, columns: list[str], rows: list[list[s
                plot_path: Path) -> None:
     if "logger" not in cfg:
         return
-    from pact.loggers import StageLogger
+    from pact.common.loggers import StageLogger
 
     save_dir = Path(str(OmegaConf.select(cfg, "logger.dir", default=plot_path.parent)))
     logger = StageLogger(cfg, f"sweep-{name}", save_dir / f"sweep_{name}")

@@ -10,12 +10,12 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass, field
 
-from pact.paper import TABLE_II, TABLE_II_AVERAGE, TABLE_II_DIRECTIONS
+from pact.common.paper import TABLE_II, TABLE_II_AVERAGE, TABLE_II_DIRECTIONS
+from pact.common.results import Count, mcnemar_exact, paired_discordance, summarise
 from pact.reporting.inputs import CONDITION_LABELS, CONDITIONS, EvalRun
 from pact.reporting.stats import format_interval, intervals_overlap
-from pact.results import Count, mcnemar_exact, paired_discordance, summarise
 
-# Paper Table II (pact.paper): column order, (successes, trials) per direction, and the
+# Paper Table II (pact.common.paper): column order, (successes, trials) per direction, and the
 # average rate as printed.
 PAPER_DIRECTIONS = TABLE_II_DIRECTIONS
 PAPER_TABLE = TABLE_II
@@ -44,7 +44,8 @@ class ConditionSummary:
 
 
 def summarise_run(run: EvalRun) -> ConditionSummary:
-    """Counts per direction, failure causes, mean peak |tau_ext| (``pact.results.summarise``)."""
+    """Counts per direction, failure causes, mean peak |tau_ext|
+    (``pact.common.results.summarise``)."""
     summary = summarise(run.trials)
     return ConditionSummary(
         exp_name=run.exp_name,

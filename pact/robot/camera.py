@@ -20,7 +20,7 @@ from collections.abc import Callable
 import cv2
 import numpy as np
 
-from pact.errors import PactError
+from pact.common.errors import PactError
 
 
 def _to_output(frame_bgr: np.ndarray | None, width: int, height: int, bgr: bool = True

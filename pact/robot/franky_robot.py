@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from pact.errors import PactError
+from pact.common.errors import PactError
 from pact.robot import connect
 from pact.robot.config import RobotBridgeConfig
 

@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from pact.common.errors import PactError
 from pact.data.stats import NormStats
-from pact.errors import PactError
 
 _HEADER = struct.Struct("<Q")
 

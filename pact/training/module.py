@@ -1,7 +1,7 @@
 """The LightningModule that trains a :class:`PolicyNet` (CVAE or deterministic FACTR baseline).
 
-Optimiser (paper / FACTR, numbers in ``pact.paper``): AdamW, lr 3e-4, weight decay 0.05, linear
-warm-up then cosine decay.
+Optimiser (paper / FACTR, numbers in ``pact.common.paper``): AdamW, lr 3e-4, weight decay 0.05,
+linear warm-up then cosine decay.
 The curriculum scale is set each step by :class:`~pact.training.callbacks.CurriculumCallback`.
 The CVAE's KL weight ramps linearly from 0 to beta over ``kl_warmup_steps`` (0 disables): started
 at full weight, the KL term collapses the posterior onto the prior before the decoder has learned
@@ -16,7 +16,8 @@ from typing import Any
 import lightning.pytorch as pl
 import torch
 
-from pact import paper
+from pact.common import paper
+from pact.config.stages import SCHEDULERS
 from pact.data.sampler import mixed_seed
 from pact.data.stats import NormStats
 from pact.model.config import ModelConfig
@@ -24,7 +25,6 @@ from pact.model.losses import masked_l1
 from pact.model.policy import check_stats_match
 from pact.model.policy_net import PolicyNet
 from pact.model.vit import load_pretrained
-from pact.schema import SCHEDULERS
 
 
 def warmup_cosine_factor(step: int, warmup_steps: int, max_steps: int) -> float:

@@ -1,8 +1,9 @@
 """Build the PolicyModule and the Lightning Trainer from the ``model`` and ``trainer`` configs.
 
-``pact.train`` composes these; they take plain dicts (``pact.utils.to_container(cfg.trainer)``).
-A key the dict leaves out takes its default from ``pact.schema.TrainerConfig``, the typed
-``trainer`` section (numbers from ``pact.paper``).
+``pact.train`` composes these; they take plain dicts
+(``pact.common.utils.to_container(cfg.trainer)``).
+A key the dict leaves out takes its default from ``pact.config.stages.TrainerConfig``, the typed
+``trainer`` section (numbers from ``pact.common.paper``).
 """
 
 from __future__ import annotations
@@ -13,8 +14,8 @@ from typing import Any
 
 import lightning.pytorch as pl
 
+from pact.config.stages import TrainerConfig
 from pact.data.stats import NormStats
-from pact.schema import TrainerConfig
 from pact.training.callbacks import CurriculumCallback, SampledChunkPlotCallback
 from pact.training.module import PolicyModule
 

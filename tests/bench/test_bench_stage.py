@@ -17,7 +17,7 @@ import pytest
 from pact.benchmarks.runner import BenchSettings
 from pact.benchmarks.table import goals
 from pact.benchmarks.timing import summarise, time_calls
-from pact.errors import PactError
+from pact.common.errors import PactError
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -26,7 +26,7 @@ def compose(*overrides: str):
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
-    import pact.config  # noqa: F401  registers the schema
+    import pact.config.registry  # noqa: F401  registers the schema
 
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         return hydra_compose(config_name="config", overrides=list(overrides))
@@ -112,7 +112,7 @@ def test_smoke_bench_writes_every_field(tmp_path: Path) -> None:
 
 
 def test_sections_subset_runs_only_those(tmp_path: Path) -> None:
-    from pact.bench import run
+    from pact.benchmarks.suite import run
 
     cfg = compose("preset=smoke", f"paths.output_dir={tmp_path}", "++bench.sections=[control]",
                   "bench.repeats=2", "bench.warmup=0", "++bench.isolate=false",

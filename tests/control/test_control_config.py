@@ -12,11 +12,13 @@ import pytest
 
 from pact.control.config import (
     AdaptiveControllerConfig,
+    ControllerConfig,
     FixedControllerConfig,
     profile_config,
 )
 from pact.control.profiles import PROFILES, TABLE_I
 from pact.control.runtime import RuntimeConfig
+from pact.control.runtime_config import LatencyModel
 from pact.control.stiffness import AdaptiveStiffness, FixedGains, gain_controller_from_config
 
 REPO = Path(__file__).resolve().parents[2]
@@ -57,7 +59,7 @@ def _compose(tmp_path: Path, controller: str, overrides: list[str] | None = None
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    import pact.config  # noqa: F401  (the schemas and Table I's profiles, in the ConfigStore)
+    import pact.config.registry  # noqa: F401  (the schemas and Table I's profiles, in the ConfigStore)
 
     shutil.copytree(CONTROLLER_DIR, tmp_path / "controller")
     (tmp_path / "config.yaml").write_text("defaults:\n  - controller: adaptive\n  - _self_\n")
@@ -79,10 +81,9 @@ def test_adaptive_yaml_builds_the_paper_controller(tmp_path):
     calibrated = gain_controller_from_config(cfg, sigma_min=0.05, sigma_max=0.3)
     assert (calibrated.signal.sigma_min, calibrated.signal.sigma_max) == (0.05, 0.3)
     loop = RuntimeConfig.from_mapping(cfg, delay_by_latency=True)
-    assert loop == RuntimeConfig(
-        num_samples=10, delay_by_latency=True,
-        external_torque_limit=(87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0),
-    )
+    # the runtime reads the controller's own typed config: the paper's, FR3's torque limits
+    assert loop == RuntimeConfig(ControllerConfig(), LatencyModel(delay_by_latency=True))
+    assert loop.controller.safety.external_torque_limit == [87.0] * 4 + [12.0] * 3
 
 
 @pytest.mark.parametrize("name", ["low", "medium", "high"])
@@ -95,12 +96,12 @@ def test_fixed_yaml_builds_fixed_gains_with_low_fail_safe(tmp_path, name):
     np.testing.assert_array_equal(K, PROFILES[name][0])
     np.testing.assert_array_equal(D, PROFILES[name][1])
     np.testing.assert_array_equal(controller.k_low, PROFILES["low"][0])
-    assert RuntimeConfig.from_mapping(cfg).inference_every == 4
+    assert RuntimeConfig.from_mapping(cfg).controller.inference_every == 4
 
 
 def test_sweep_overrides_reach_the_controller(tmp_path):
     cfg = _compose(tmp_path, "adaptive", ["controller.num_samples=5", "controller.gamma=0.3"])
-    assert RuntimeConfig.from_mapping(cfg).num_samples == 5
+    assert RuntimeConfig.from_mapping(cfg).controller.num_samples == 5
     assert gain_controller_from_config(cfg).signal.gamma == 0.3
 
 

@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from control_test_utils import runtime_config
 
+from pact.config.stages import EvalConfig
 from pact.control.profiles import HIGH_D, HIGH_K, LOW_D, LOW_K
 from pact.control.runtime import PolicyRuntime, RuntimeConfig
 from pact.control.stiffness import AdaptiveStiffness
-from pact.schema import EvalConfig
 
 
 class _Clock:
@@ -26,14 +27,15 @@ def _runtime(measured_s: float, **config) -> PolicyRuntime:
     """A runtime whose policy takes `measured_s` of (fake) wall clock per call."""
     clock = _Clock()
 
-    def sample_fn(image, torque):
+    def sample_fn(observation):
         clock.now += measured_s
-        chunk = float(torque[0]) + 0.01 * np.arange(100.0)[:, None] * np.ones((1, 7))
+        step = float(observation.external_torque[0])
+        chunk = step + 0.01 * np.arange(100.0)[:, None] * np.ones((1, 7))
         return np.repeat(chunk[None], 10, axis=0)
 
     gains = AdaptiveStiffness(LOW_K, LOW_D, HIGH_K, HIGH_D, 0.061, 0.216)
     runtime = PolicyRuntime(sample_fn, lambda chunk: chunk, gains, np.full(7, -100.0),
-                            np.full(7, 100.0), RuntimeConfig(external_torque_limit=None, **config),
+                            np.full(7, 100.0), runtime_config(external_torque_limit=None, **config),
                             clock=clock)
     runtime.reset(np.zeros(7))
     return runtime
@@ -68,16 +70,16 @@ def test_the_latency_setting_reaches_the_runtime_and_is_checked():
 
     mapping = OmegaConf.to_container(controller, resolve=True)
     config = RuntimeConfig.from_mapping(mapping, delay_by_latency=True, inference_latency_s=0.047)
-    assert (config.delay_by_latency, config.inference_latency_s) == (True, 0.047)
-    assert RuntimeConfig.from_mapping(mapping).inference_latency_s is None
+    assert (config.latency.delay_by_latency, config.latency.inference_latency_s) == (True, 0.047)
+    assert RuntimeConfig.from_mapping(mapping).latency.inference_latency_s is None
     with pytest.raises(ValueError, match="inference_latency_s"):
-        RuntimeConfig(inference_latency_s=-0.01)
+        runtime_config(inference_latency_s=-0.01)
     with pytest.raises(ValueError, match="eval.inference_latency_s"):
         EvalConfig(inference_latency_s=float("nan"))
 
 
 def test_policy_agent_passes_the_eval_latency_to_its_runtime():
-    from pact.trials import policy_agent
+    from pact.experiment.trials import policy_agent
 
     class _Policy:
         def sample(self, image, torque, num_samples, generator):
@@ -93,7 +95,7 @@ def test_policy_agent_passes_the_eval_latency_to_its_runtime():
                 "delay_by_latency": True, "inference_latency_s": 0.047}
     agent = policy_agent(_Policy(), 3, settings, np.full(7, -3.0), np.full(7, 3.0))
     config = agent.runtime.config
-    assert (config.delay_by_latency, config.inference_latency_s) == (True, 0.047)
+    assert (config.latency.delay_by_latency, config.latency.inference_latency_s) == (True, 0.047)
 
 
 # ------------------------------------------------------------------ harness v2 switches it on
@@ -102,8 +104,8 @@ def test_policy_agent_passes_the_eval_latency_to_its_runtime():
 def _composed(overrides: list[str]):
     from hydra import compose, initialize_config_dir
 
-    import pact.config  # noqa: F401  (registers the typed schema)
-    from pact.cli import CONF_DIR
+    import pact.config.registry  # noqa: F401  (registers the typed schema)
+    from pact.config.cli import CONF_DIR
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose("config", overrides=overrides)
@@ -141,7 +143,7 @@ def test_policy_agent_feeds_the_policy_what_its_runtime_observed_at_the_step():
     from omegaconf import OmegaConf
 
     from pact.control.torque_change import torque_change
-    from pact.trials import policy_agent
+    from pact.experiment.trials import policy_agent
 
     seen: list[dict] = []
 

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from control_test_utils import runtime_config
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -18,7 +19,7 @@ from pact.control.deviation import weighted_sigma
 from pact.control.ensemble import ensemble_weights
 from pact.control.loop import TickSchedule
 from pact.control.profiles import HIGH_D, HIGH_K, LOW_D, LOW_K, MEDIUM_D, MEDIUM_K
-from pact.control.runtime import FAULT_EVENTS, PolicyRuntime, RuntimeConfig
+from pact.control.runtime import FAULT_EVENTS, PolicyRuntime
 from pact.control.stiffness import AdaptiveStiffness, FixedGains
 
 LOWER, UPPER = np.full(7, -100.0), np.full(7, 100.0)
@@ -48,8 +49,8 @@ class FakePolicy:
     def sample0(self, step: int) -> np.ndarray:  # (100, 7) normalised control candidate
         return step + 0.01 * np.arange(100.0)[:, None] * np.ones((1, 7))
 
-    def __call__(self, image: np.ndarray, external_torque: np.ndarray) -> np.ndarray:
-        step = int(external_torque[0])
+    def __call__(self, observation) -> np.ndarray:
+        step = int(observation.external_torque[0])
         self.calls.append(step)
         self.clock.now += self.latency_s
         if step in self.raise_at:
@@ -77,7 +78,7 @@ def make_runtime(gains=None, latency_s=0.01, lower=LOWER, upper=UPPER, **config)
     policy = FakePolicy(clock, latency_s=latency_s)
     gains = gains or AdaptiveStiffness(LOW_K, LOW_D, HIGH_K, HIGH_D, 0.061, 0.216)
     config.setdefault("external_torque_limit", None)  # torque[0] carries the step number
-    runtime = PolicyRuntime(policy, denormalize, gains, lower, upper, RuntimeConfig(**config),
+    runtime = PolicyRuntime(policy, denormalize, gains, lower, upper, runtime_config(**config),
                             clock=clock)
     runtime.reset(np.zeros(7))
     return runtime, policy
@@ -134,11 +135,11 @@ def test_prior_mean_row_drives_the_robot_and_only_the_samples_drive_the_signal()
         chunks[0] += 3.0
         return chunks
 
-    runtime.sample_fn = lambda image, torque: with_mean_row(int(torque[0]))
+    runtime.sample_fn = lambda obs: with_mean_row(int(obs.external_torque[0]))
     _, target, _ = run_step(runtime, 0)
     np.testing.assert_allclose(target, denormalize(policy.sample0(0) + 3.0)[0])  # row 0 executed
     assert runtime.gain_controller.sigma_ema == pytest.approx(0.0, abs=1e-3)  # no spread in 1..9
-    runtime.sample_fn = lambda image, torque: with_mean_row(4)[1:]  # M rows, no mean row
+    runtime.sample_fn = lambda obs: with_mean_row(4)[1:]  # M rows, no mean row
     with pytest.raises(ValueError, match="plus the prior-mean row"):
         run_step(runtime, 4)
 
@@ -295,7 +296,7 @@ def test_fixed_gains_runtime_for_ablation_and_factr():
     clock = FakeClock()
     deterministic = FakePolicy(clock, num_samples=1)
     factr = PolicyRuntime(deterministic, denormalize, FixedGains(MEDIUM_K, MEDIUM_D), LOWER,
-                          UPPER, RuntimeConfig(num_samples=1, external_torque_limit=None),
+                          UPPER, runtime_config(num_samples=1, external_torque_limit=None),
                           clock=clock)
     factr.reset(np.zeros(7))
     record, target, _ = run_step(factr, 0)
@@ -321,7 +322,7 @@ def test_contract_errors_are_loud():
     with pytest.raises(ValueError, match="joint_lower"):
         PolicyRuntime(policy, denormalize, FixedGains(MEDIUM_K, MEDIUM_D), UPPER, LOWER)
     with pytest.raises(ValueError, match="dispatch_every"):
-        RuntimeConfig(dispatch_every=40)
+        runtime_config(dispatch_every=40)
 
 
 # ----------------------------------------------------------------- property test (hypothesis)
@@ -342,7 +343,7 @@ def test_commands_stay_finite_within_limits_and_gains_within_profiles(kinds, sca
     policy.raise_at = {s for s, k in enumerate(kinds) if k == "raise"}
     gains = AdaptiveStiffness(LOW_K, LOW_D, HIGH_K, HIGH_D, 0.061, 0.216)
     lower, upper = np.full(7, -3.0), np.full(7, 3.0)
-    config = RuntimeConfig(hold_on_fault=hold, delay_by_latency=delay,
+    config = runtime_config(hold_on_fault=hold, delay_by_latency=delay,
                            external_torque_limit=(1000.0,) * 7)
     runtime = PolicyRuntime(policy, lambda c: scale * c, gains, lower, upper, config, clock=clock)
     runtime.reset(np.zeros(7))

@@ -57,8 +57,8 @@ def _force_runtime(tmp_path, torques):
     assert isinstance(gains, AdaptiveStiffness) and gains.signal.name == "external_torque"
     config = RuntimeConfig.from_mapping(cfg)
 
-    def sample_fn(image, torque):
-        return np.zeros((config.num_samples, 100, 7))
+    def sample_fn(observation):
+        return np.zeros((config.controller.num_samples, 100, 7))
 
     runtime = PolicyRuntime(sample_fn, denormalize, gains, LOWER, UPPER, config)
     runtime.reset(np.zeros(7))

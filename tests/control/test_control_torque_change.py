@@ -6,9 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from control_test_utils import runtime_config
 
 from pact.control.profiles import LOW_D, LOW_K
-from pact.control.runtime import PolicyRuntime, RuntimeConfig
+from pact.control.runtime import PolicyRuntime
 from pact.control.stiffness import FixedGains
 from pact.control.torque_change import (
     STEP_S,
@@ -55,11 +56,11 @@ def test_bad_arguments_are_named():
 
 
 def _runtime() -> PolicyRuntime:
-    def sample_fn(image, torque):
+    def sample_fn(observation):
         return np.zeros((10, 100, 7))
 
     return PolicyRuntime(sample_fn, lambda chunk: chunk, FixedGains(LOW_K, LOW_D),
-                         np.full(7, -3.0), np.full(7, 3.0), RuntimeConfig())
+                         np.full(7, -3.0), np.full(7, 3.0), runtime_config())
 
 
 def test_the_runtime_advances_the_change_every_step_and_skips_a_faulty_torque():
@@ -73,10 +74,10 @@ def test_the_runtime_advances_the_change_every_step_and_skips_a_faulty_torque():
     for step, tau in enumerate(faulty):
         runtime.act(step, {"image": image, "external_torque": tau,
                            "joint_position": np.zeros(7)})
-        seen.append(runtime.observed_torque_change.copy())
+        seen.append(runtime.last_observation.torque_change.copy())
     expected = torque_change(np.delete(torques, 5, axis=0))
     np.testing.assert_allclose(np.delete(np.stack(seen), 5, axis=0), expected)
     np.testing.assert_array_equal(seen[5], seen[4])  # held over the faulty step
     assert runtime.events["nonfinite_torque"] == 1
     runtime.reset({"joint_position": np.zeros(7)})
-    assert runtime.observed_torque_change is None
+    assert runtime.last_observation is None

@@ -13,12 +13,11 @@ HERE = Path(__file__).resolve().parent
 def make_cfg(output_dir: Path, data: dict | None = None, sim: dict | None = None,
              seed: int = 0) -> DictConfig:
     """The data section's defaults + a tiny fake simulator: 2 trials x 8 conditions, 30 steps."""
-    from pact.schema import DataConfig
+    from pact.config.stages import DataConfig
 
     data_cfg = OmegaConf.structured(DataConfig)
     data_cfg.merge_with({
         "name": "unit",
-        "trial_fn": "fake_trial.run_trial",
         "trials_per_condition": 2,
         "store_image_size": 32,
         "progress": False,

@@ -1,6 +1,6 @@
 """A stand-in for ``sim.rollout.run_trial``: small deterministic random records, no physics.
 
-Selected with ``data.trial_fn=fake_trial.run_trial`` (this folder on sys.path / PYTHONPATH).
+Switched on by tests/fakes/fake_trials.py (the ``fake_trials_on`` fixture, or ``PACT_FAKE_TRIALS``).
 Settings come from ``sim_cfg`` (so they are part of the store's config hash):
     fake_steps (T, default 420), fake_camera_hw ([H, W], default [48, 64]),
     fake_fail_prob (chance that a seed's trial fails, default 0),
@@ -89,7 +89,7 @@ def run_trial(sim_cfg, human_cfg, direction, gains, seed, controller="expert", r
 
 def run_relabelled_trial(sim_cfg, human_cfg, direction, gains, seed, controller="expert",
                          record=True, render=True, *, dagger):
-    """A stand-in for ``pact.dagger.run_relabelled_trial`` (``data.dagger.trial_fn=``): the fake
+    """A stand-in for ``pact.experiment.dagger.run_relabelled_trial``: the fake
     trial, with what the policy commanded beside the labels and the driving policy in meta."""
     out, meta = run_trial(sim_cfg, human_cfg, direction, gains, seed, controller, record, render)
     if out:

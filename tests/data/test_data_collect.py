@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from data_test_utils import make_cfg, store_files
 
-from pact.collect import CollectionError, collect, plan_episodes, trial_seed
+from pact.common.utils import git_commit
 from pact.data.episode_file import DatasetError, EpisodeReader, load_episode, sha256_file
 from pact.data.manifest import merge_commits, read_manifest
 from pact.data.stats import NormStats
-from pact.utils import git_commit
+from pact.experiment.collection import CollectionError, collect, plan_episodes, trial_seed
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,6 @@ import torch
 from data_test_utils import make_cfg
 from omegaconf import OmegaConf
 
-from pact.collect import collect
 from pact.control.torque_change import torque_change
 from pact.data.augment import AugmentConfig
 from pact.data.datamodule import EpisodeDataModule, EpisodeDataset
@@ -18,6 +17,7 @@ from pact.data.episode_file import DatasetError, load_episode
 from pact.data.manifest import read_manifest
 from pact.data.stats import NormStats
 from pact.data.transforms import image_to_chw_float, resize_image
+from pact.experiment.collection import collect
 
 torch.set_num_threads(1)
 CHUNK = 10  # k + 1

@@ -13,13 +13,13 @@ import pytest
 from data_test_utils import HERE, ROOT, make_cfg, store_files
 from omegaconf import OmegaConf
 
-from pact.collect import collect
 from pact.data.manifest import read_manifest
+from pact.experiment.collection import collect
 
 COLLECT_SCRIPT = """
 import sys
 from omegaconf import OmegaConf
-from pact.collect import collect
+from pact.experiment.collection import collect
 collect(OmegaConf.load(sys.argv[1]))
 """
 
@@ -94,7 +94,7 @@ def test_hydra_entry_point_smoke(tmp_path: Path) -> None:
     }
     command = [
         sys.executable, "-m", "pact.collect", "preset=smoke", f"paths.output_dir={tmp_path}",
-        "data.trial_fn=fake_trial.run_trial", "data.progress=false",
+        "data.progress=false",
     ]
     first = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stderr

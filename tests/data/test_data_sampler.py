@@ -9,9 +9,9 @@ import pytest
 import torch
 from data_test_utils import make_cfg
 
-from pact.collect import collect
 from pact.data.datamodule import EpisodeDataModule
 from pact.data.sampler import ShuffledStreamSampler
+from pact.experiment.collection import collect
 
 torch.set_num_threads(1)
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import pytest
 from omegaconf import OmegaConf
 
-from pact.collect import plan_episodes, trial_seed
+from pact.config.stages import DataConfig
 from pact.data.manifest import split_counts
 from pact.data.split import DEFAULT_DIRECTIONS, DEFAULT_STIFFNESS_PROFILES, stratified_split
-from pact.schema import DataConfig
+from pact.experiment.collection import plan_episodes, trial_seed
 
 
 def paper_data_cfg():

@@ -25,7 +25,7 @@ def compose(*overrides: str):
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
-    import pact.config  # noqa: F401  registers the schema
+    import pact.config.registry  # noqa: F401  registers the schema
 
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         return hydra_compose(config_name="config", overrides=list(overrides))

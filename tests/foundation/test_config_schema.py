@@ -1,5 +1,5 @@
-"""The typed schema (pact/config.py): bad keys, types and values fail before a run, naming the
-key; the dataclasses hold the defaults and document every field; Table I and the paper's numbers
+"""The typed schema (pact/config/registry.py): bad keys, types and values fail before a run, naming
+the key; the dataclasses hold the defaults and document every field; Table I and the paper's numbers
 have one source each."""
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ import yaml
 from hydra.errors import ConfigCompositionException
 from omegaconf import OmegaConf
 
-from pact import paper
+from pact.common import paper
+from pact.common.errors import PactError
 from pact.control.profiles import PROFILES, TABLE_I
-from pact.errors import PactError
 
 ROOT = Path(__file__).resolve().parents[2]
 CONTROLLERS = ("adaptive", "fixed_low", "fixed_medium", "fixed_high")
@@ -29,7 +29,7 @@ def compose(*overrides: str):
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
-    import pact.config  # noqa: F401  registers the schema
+    import pact.config.registry  # noqa: F401  registers the schema
 
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         return hydra_compose(config_name="config", overrides=list(overrides))
@@ -101,7 +101,7 @@ def test_a_key_of_the_other_controller_kind_is_a_bad_key() -> None:
     ("human.distributions.squeeze=[14,8]", "human.distributions.squeeze"),
 ])
 def test_a_bad_value_fails_before_any_stage_naming_the_key(override: str, named: str) -> None:
-    from pact.config import validate_config
+    from pact.config.registry import validate_config
 
     cfg = compose(override)  # the type is right, so Hydra composes it ...
     with pytest.raises(PactError) as info:  # ... and validate_config refuses the value
@@ -116,18 +116,18 @@ PRESETS = sorted(p.stem for p in (ROOT / "conf" / "preset").glob("*.yaml"))
 @pytest.mark.parametrize("exp", EXPS)
 @pytest.mark.parametrize("preset", PRESETS)
 def test_every_exp_and_preset_is_valid(exp: str, preset: str) -> None:
-    from pact.config import validate_config
+    from pact.config.registry import validate_config
 
     validate_config(compose(f"+exp={exp}", f"preset={preset}"))
 
 
-def test_small_paper_is_the_small_preset_with_the_papers_model_settings() -> None:
-    small, paper_like = compose("preset=small"), compose("preset=small_paper")
+def test_recipe_paper_at_small_size_changes_only_the_training_choices() -> None:
+    small, paper_like = compose("preset=small"), compose("preset=small", "recipe=paper")
     assert (small.model.curriculum.schedule, small.model.joint_position_token) == ("none", True)
     assert (paper_like.model.curriculum.schedule, paper_like.model.joint_position_token) == (
         "linear", False)
     assert compose("preset=paper").model.curriculum.schedule == "linear"  # the paper's own
-    for key in ("data", "trainer", "eval", "sim"):  # the rest is the small preset's
+    for key in ("data", "trainer", "eval", "sim"):  # the sizes are the preset's either way
         assert OmegaConf.to_container(small[key]) == OmegaConf.to_container(paper_like[key]), key
     small.model.curriculum.schedule, small.model.joint_position_token = "linear", False
     assert small.model.torque_change_token and not paper_like.model.torque_change_token
@@ -138,6 +138,44 @@ def test_small_paper_is_the_small_preset_with_the_papers_model_settings() -> Non
     assert (small.pipeline.dagger_rounds, paper_like.pipeline.dagger_rounds) == (1, 0)
     assert (small.pipeline.first_steps, paper_like.pipeline.first_steps) == (750, None)
     assert compose("preset=paper").pipeline.dagger_rounds == 0
+
+
+def test_the_paper_recipe_sets_nothing_but_its_name() -> None:
+    """recipe=paper is the schema's defaults: nothing undoes anything."""
+    text = (ROOT / "conf" / "recipe" / "paper.yaml").read_text()
+    keys = [line for line in text.splitlines() if line and not line.startswith("#")]
+    assert keys == ["recipe_name: paper"]
+
+
+@pytest.mark.parametrize("preset", ["smoke", "small", "paper"])
+def test_a_preset_sets_sizes_only_and_names_its_own_recipe(preset: str) -> None:
+    """No preset sets a recipe's key, and each one's default recipe is the one it names."""
+    import yaml
+
+    recipe_keys = set()
+    for recipe in (ROOT / "conf" / "recipe").glob("*.yaml"):
+        for section, value in (yaml.safe_load(recipe.read_text()) or {}).items():
+            recipe_keys |= ({f"{section}.{k}" for k in value} if isinstance(value, dict)
+                            else {section})
+    preset_cfg = yaml.safe_load((ROOT / "conf" / "preset" / f"{preset}.yaml").read_text())
+    preset_keys = set()
+    for section, value in preset_cfg.items():
+        preset_keys |= ({f"{section}.{k}" for k in value} if isinstance(value, dict)
+                        else {section})
+    assert preset_keys & (recipe_keys - {"recipe_name"}) == set()
+    composed = compose(f"preset={preset}")
+    assert composed.recipe_name == composed.preset_recipe
+
+
+@pytest.mark.parametrize(("overrides", "group"), [
+    (("preset=small",), "small"), (("preset=small", "recipe=paper"), "small_paper"),
+    (("preset=paper",), "paper"), (("preset=paper", "recipe=measured"), "paper_measured"),
+    (("preset=small", "harness=v1"), "small_v1"),
+])
+def test_runs_of_another_recipe_never_share_the_presets_folder(overrides, group) -> None:
+    from pact.common.layout import run_group
+
+    assert run_group(compose(*overrides)) == group
 
 
 @pytest.mark.parametrize(("override", "named"), [
@@ -189,7 +227,7 @@ def test_composed_number_lists_iterate_as_plain_numbers(controller: str) -> None
 
 
 def test_the_collector_records_table_one_gains() -> None:
-    from pact.collect import collection_config, profile_gains
+    from pact.experiment.collection import collection_config, profile_gains
 
     cfg = compose("preset=paper")
     assert "profiles" not in cfg.data  # no copy of Table I in the data section
@@ -243,7 +281,7 @@ def test_controller_yaml_files_only_select() -> None:
 
 
 def _schema_classes() -> list[type]:
-    from pact.config import ConfigSchema
+    from pact.config.registry import ConfigSchema
     from pact.control.config import AdaptiveControllerConfig, FixedControllerConfig
 
     seen: list[type] = []

@@ -5,10 +5,10 @@ Refresh the lock with jobs/lock.sh."""
 from __future__ import annotations
 
 import re
-import tomllib
 from importlib import metadata
 from pathlib import Path
 
+import tomllib
 from packaging.requirements import Requirement
 from packaging.utils import canonicalize_name
 from packaging.version import Version
@@ -58,4 +58,5 @@ def test_the_lock_satisfies_every_requirement_of_pyproject():
         pinned = LOCK.get(canonicalize_name(requirement.name))
         if pinned is None or not requirement.specifier.contains(pinned, prereleases=True):
             unmet.append(f"{text} (locked: {pinned})")
-    assert unmet == [], f"pyproject.toml asks for what requirements.lock lacks; run jobs/lock.sh: {unmet}"
+    assert unmet == [], (f"pyproject.toml asks for what requirements.lock lacks; run "
+                         f"jobs/lock.sh: {unmet}")

@@ -1,4 +1,5 @@
-"""The typed artefacts (pact.results): JSON round-trips, checked reading, the one summariser."""
+"""The typed artefacts (pact.common.results): JSON round-trips, checked reading, the one
+summariser."""
 
 from __future__ import annotations
 
@@ -7,8 +8,8 @@ import math
 
 import pytest
 
-from pact.errors import PactError
-from pact.results import (
+from pact.common.errors import PactError
+from pact.common.results import (
     Calibration,
     EvalResults,
     TrialResult,

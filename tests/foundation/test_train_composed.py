@@ -3,43 +3,41 @@
 In the style of lightning-hydra-template's ``test_train_fast_dev_run``: nothing is hand-built;
 ``conf/config.yaml`` + ``+exp=proposed preset=smoke`` is composed through Hydra (so the typed
 schema checks it), demonstrations come from the fake trial function of the data tests (no
-physics: seconds, not minutes), and ``pact.train.run`` is the very function ``python -m
+physics: seconds, not minutes), and ``pact.training.runner.run`` is the very function ``python -m
 pact.train`` runs.
 """
 
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_dir
 
-from pact.cli import CONF_DIR
+from pact.config.cli import CONF_DIR
 
 DATA_TESTS = Path(__file__).resolve().parents[1] / "data"
 
 
 def _compose(tmp_path: Path, exp: str, extra: tuple[str, ...] = ()) -> object:
-    import pact.config  # noqa: F401  (registers the typed schema)
+    import pact.config.registry  # noqa: F401  (registers the typed schema)
 
     overrides = [f"+exp={exp}", "preset=smoke", f"paths.output_dir={tmp_path}",
                  "trainer.max_steps=2", "trainer.val_check_interval=2",
                  "trainer.checkpoint_every_n_steps=2", "trainer.limit_val_batches=1",
-                 "logger=none", "data.trial_fn=fake_trial.run_trial", "data.progress=false",
+                 "logger=none", "data.progress=false",
                  "data.num_workers=0", *extra]
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose(config_name="config", overrides=overrides)
 
 
 @pytest.mark.parametrize("exp", ["proposed", "factr"])
-def test_composed_config_trains_two_steps_and_exports(tmp_path, monkeypatch, exp):
-    monkeypatch.syspath_prepend(str(DATA_TESTS))  # fake_trial
+def test_composed_config_trains_two_steps_and_exports(tmp_path, monkeypatch, fake_trials_on, exp):
     monkeypatch.setenv("WANDB_MODE", "offline")
-    sys.modules.pop("fake_trial", None)
-    from pact import collect, train
+    from pact.experiment import collection as collect
     from pact.model import load_policy
+    from pact.training import runner as train
 
     cfg = _compose(tmp_path, exp)
     assert cfg.model.kind == ("cvae" if exp == "proposed" else "deterministic")
@@ -58,13 +56,13 @@ def _max_weight_difference(a, b) -> float:
                if v.is_floating_point())
 
 
-def test_init_from_starts_training_from_that_policys_weights(tmp_path, monkeypatch):
-    monkeypatch.syspath_prepend(str(DATA_TESTS))  # fake_trial
+def test_init_from_starts_training_from_that_policys_weights(tmp_path, monkeypatch,
+                                                            fake_trials_on):
     monkeypatch.setenv("WANDB_MODE", "offline")
-    sys.modules.pop("fake_trial", None)
-    from pact import collect, train
-    from pact.errors import PactError
+    from pact.common.errors import PactError
+    from pact.experiment import collection as collect
     from pact.model import load_policy
+    from pact.training import runner as train
 
     cfg = _compose(tmp_path, "proposed")
     collect.run(cfg)
@@ -92,15 +90,15 @@ def test_init_from_starts_training_from_that_policys_weights(tmp_path, monkeypat
         train.run(other)
 
 
-def test_ensemble_trains_its_members_and_member_zero_is_the_factr_run(tmp_path, monkeypatch):
-    monkeypatch.syspath_prepend(str(DATA_TESTS))  # fake_trial
+def test_ensemble_trains_its_members_and_member_zero_is_the_factr_run(tmp_path, monkeypatch,
+                                                                     fake_trials_on):
     monkeypatch.setenv("WANDB_MODE", "offline")
-    sys.modules.pop("fake_trial", None)
     from omegaconf import open_dict
 
-    from pact import collect, train
+    from pact.experiment import collection as collect
     from pact.model import load_policy
     from pact.model.ensemble import EnsemblePolicy
+    from pact.training import runner as train
 
     cfg = _compose(tmp_path, "ensemble")
     with open_dict(cfg):

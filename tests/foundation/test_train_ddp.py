@@ -14,9 +14,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import fake_trials
 import numpy as np
 
-from pact.layout import POLICY_DIRNAME
+from pact.common.layout import POLICY_DIRNAME
 
 DATA_TESTS = Path(__file__).resolve().parents[1] / "data"
 REPO = Path(__file__).resolve().parents[2]
@@ -24,9 +25,10 @@ REPO = Path(__file__).resolve().parents[2]
 
 def test_two_process_ddp_trains_two_steps_and_rank_zero_exports(tmp_path):
     common = ["+exp=proposed", "preset=smoke", f"paths.output_dir={tmp_path}", "logger=none",
-              "data.trial_fn=fake_trial.run_trial", "data.progress=false", "data.num_workers=0"]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(DATA_TESTS), str(REPO)]),
-           "WANDB_MODE": "offline", "OMP_NUM_THREADS": "1"}
+              "data.progress=false", "data.num_workers=0"]
+    base = {**os.environ, "PYTHONPATH": str(REPO), "WANDB_MODE": "offline",
+            "OMP_NUM_THREADS": "1"}
+    env = fake_trials.environment(base)  # fake_trial.run_trial instead of the harness
 
     def run(module: str, *extra: str) -> subprocess.CompletedProcess:
         return subprocess.run([sys.executable, "-m", module, *common, *extra], cwd=REPO, env=env,

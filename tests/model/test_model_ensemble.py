@@ -56,6 +56,7 @@ def test_ensemble_refuses_a_wrong_sample_count_and_mixed_statistics(tmp_path):
 
 
 def test_ensemble_spread_drives_the_same_runtime_and_a_nan_member_fails_safe(tmp_path):
+    from pact.control.config import ControllerConfig
     from pact.control.profiles import HIGH_D, HIGH_K, LOW_D, LOW_K
     from pact.control.runtime import PolicyRuntime, RuntimeConfig
     from pact.control.stiffness import AdaptiveStiffness
@@ -64,9 +65,10 @@ def test_ensemble_spread_drives_the_same_runtime_and_a_nan_member_fails_safe(tmp
     ensemble = load_policy(save_ensemble(tmp_path / "e", members, [0, 1, 2]))
     image, torque = raw_observation()
     gains = AdaptiveStiffness(LOW_K, LOW_D, HIGH_K, HIGH_D, 0.0, 1e-6)  # any spread: compliant
-    runtime = PolicyRuntime(lambda im, tau: ensemble.sample(im, tau, num_samples=3),
-                            ensemble.denormalize, gains, np.full(7, -10.0), np.full(7, 10.0),
-                            RuntimeConfig(num_samples=3))
+    runtime = PolicyRuntime(
+        lambda obs: ensemble.sample(obs.image, obs.external_torque, num_samples=3),
+        ensemble.denormalize, gains, np.full(7, -10.0), np.full(7, 10.0),
+        RuntimeConfig(ControllerConfig(num_samples=3)))
     runtime.reset(np.zeros(7))
     alphas = []
     for step in range(8):

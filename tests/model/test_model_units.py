@@ -188,9 +188,9 @@ def test_model_options_compose_to_valid_configs(name):
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    import pact.config  # noqa: F401  (registers the typed schema)
-    from pact import paper
-    from pact.cli import CONF_DIR
+    import pact.config.registry  # noqa: F401  (registers the typed schema)
+    from pact.common import paper
+    from pact.config.cli import CONF_DIR
     from pact.training.trainer import check_trainer_config
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):

@@ -12,13 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pact.agents import PhaseOracleGains, ScriptedAgent
+from pact.common.errors import PactError
+from pact.common.results import TrialResult, TrialSpec
 from pact.control.loop import run_episode
 from pact.control.recorder import EpisodeRecorder
-from pact.errors import PactError
-from pact.mechanism import parse_follower
+from pact.experiment.agents import PhaseOracleGains, ScriptedAgent
+from pact.experiment.mechanism import parse_follower
 from pact.reporting.mechanism import premise_checks
-from pact.results import TrialResult, TrialSpec
 from sim.config import HumanConfig, SimConfig
 from sim.env import TransportEnv
 from sim.task import DIRECTION_VECTORS

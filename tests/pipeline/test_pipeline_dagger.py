@@ -14,7 +14,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-from pact.pipeline import STAGES, plan
+import fake_trials
+
+from pact.experiment.pipeline import STAGES, plan
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA_TESTS = ROOT / "tests" / "data"
@@ -77,11 +79,8 @@ def test_first_steps_shortens_only_a_first_training_that_rounds_follow(tmp_path)
 
 
 def _pipeline(out: Path) -> subprocess.CompletedProcess:
-    env = {**os.environ, "WANDB_MODE": "offline", "MPLBACKEND": "Agg",
-           "PYTHONPATH": os.pathsep.join([str(DATA_TESTS), os.environ.get("PYTHONPATH", "")])}
-    overrides = ["preset=smoke", f"paths.output_dir={out}", "logger=none",
-                 "data.trial_fn=fake_trial.run_trial",
-                 "data.dagger.trial_fn=fake_trial.run_relabelled_trial", "data.num_workers=0",
+    env = fake_trials.environment({**os.environ, "WANDB_MODE": "offline", "MPLBACKEND": "Agg"})
+    overrides = ["preset=smoke", f"paths.output_dir={out}", "logger=none", "data.num_workers=0",
                  "data.progress=false", "trainer.max_steps=2", "trainer.val_check_interval=2",
                  "trainer.limit_val_batches=1", "pipeline.dagger_rounds=1",
                  "pipeline.dagger_steps=3",
@@ -112,7 +111,7 @@ def test_one_round_runs_end_to_end_and_a_second_run_skips_it(tmp_path):
 def test_the_signal_sweep_reads_the_small_presets_last_round(tmp_path):
     """jobs/signals.sh runs after the quickstart on its final policies: its fixed overrides name
     the runs and stores the pipeline's last DAgger round wrote."""
-    from pact.pipeline import compose_stage, round_overrides
+    from pact.experiment.pipeline import compose_stage, round_overrides
 
     script = (ROOT / "jobs" / "signals.sh").read_text()
     last_round = re.search(r"^last_round=\((.+)\)$", script, re.MULTILINE)

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from pact.utils import to_container
+from pact.common.utils import to_container
 
 REPO = Path(__file__).resolve().parents[2]
 PYTHON = sys.executable
@@ -46,8 +46,8 @@ def compose(overrides: list[str]):
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
-    import pact.config  # noqa: F401  (registers the schema)
-    from pact.cli import CONF_DIR
+    import pact.config.registry  # noqa: F401  (registers the schema)
+    from pact.config.cli import CONF_DIR
 
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
         return hydra_compose("config", overrides=list(overrides))
@@ -62,10 +62,10 @@ def make_tiny_policy(out_dir: Path, home_q: list[float], action_std: float = 0.0
     """
     import torch
 
+    from pact.common.utils import atomic_write_json
     from pact.data.stats import NormStats
     from pact.model import PolicyNet, save_policy
     from pact.model.config import ModelConfig
-    from pact.utils import atomic_write_json
 
     torch.manual_seed(seed)
     config = ModelConfig.from_dict({**TINY_MODEL, **model_overrides})
@@ -83,7 +83,8 @@ def make_tiny_policy(out_dir: Path, home_q: list[float], action_std: float = 0.0
 
 def trial_settings(cfg, faults: dict[str, Any] | None = None,
                    calibration: dict[str, float] | None = CALIBRATION) -> dict[str, Any]:
-    """The ``settings`` dict ``pact.trials.run_policy_trial`` takes, from a composed config."""
+    """The ``settings`` dict ``pact.experiment.trials.run_policy_trial`` takes, from a composed
+    config."""
     return {
         "sim": to_container(cfg.sim), "human": to_container(cfg.human),
         "controller": to_container(cfg.controller), "faults": dict(faults or {}),
@@ -94,8 +95,9 @@ def trial_settings(cfg, faults: dict[str, Any] | None = None,
 class CheckedEnv:
     """Factory of a TransportEnv subclass that records every command (see module docstring).
 
-    ``agent`` is set by the test to the trial's policy agent (``pact.trials.policy_agent`` is
-    wrapped), so each tick can log the gain controller's alpha beside K and D."""
+    ``agent`` is set by the test to the trial's policy agent
+    (``pact.experiment.trials.policy_agent`` is wrapped), so each tick can log the gain
+    controller's alpha beside K and D."""
 
     @staticmethod
     def make():

@@ -1,4 +1,4 @@
-"""DAgger relabelling (``pact.dagger``, ``data.dagger.policy``) and store aggregation
+"""DAgger relabelling (``pact.experiment.dagger``, ``data.dagger.policy``) and store aggregation
 (``data.aggregate``).
 
 The agent is checked with stand-ins; then real harness episodes with the session's tiny policy:
@@ -10,14 +10,14 @@ keeps failed rollouts with their outcome and draws fresh partners, and training 
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
+import fake_trials
 import numpy as np
 import pytest
 from reliability_utils import SMOKE_STORE, compose, run_pact
 
-from pact.dagger import ExpertLabelledAgent, dagger_profile_key, fixed_controller
-from pact.utils import to_container
+from pact.common.utils import to_container
+from pact.experiment.dagger import ExpertLabelledAgent, dagger_profile_key, fixed_controller
 
 pytestmark = pytest.mark.slow
 SHORT_EPISODE = "sim.episode_steps=150"  # 5 s: the approach (3 s) and the press
@@ -79,8 +79,8 @@ def test_fixed_controller_keeps_the_runtime_settings_and_fixes_the_gains():
 
 
 def test_relabelled_trial_labels_with_the_experts_targets(tiny_policy_dir):
-    from pact.dagger import run_relabelled_trial
-    from pact.trials import run_scripted_trial
+    from pact.experiment.dagger import run_relabelled_trial
+    from pact.experiment.trials import run_scripted_trial
 
     cfg = compose(["preset=smoke", SHORT_EPISODE])
     sim_cfg, human_cfg = to_container(cfg.sim), to_container(cfg.human)
@@ -107,10 +107,9 @@ def test_dagger_store_keeps_every_rollout_with_fresh_partners_and_trains_with_th
         smoke_store, tiny_policy_dir, tmp_path):
     name = "smoke_dagger"
     common = [*SMOKE_STORE, SHORT_EPISODE, f"paths.output_dir={smoke_store}"]
-    fake = "data.dagger.trial_fn=dagger_fakes.relabelled_trial_valid_on_even_seeds"
-    here = {"PYTHONPATH": str(Path(__file__).parent)}
+    fake = fake_trials.environment({}, dagger="dagger_fakes.relabelled_trial_valid_on_even_seeds")
     result = run_pact("collect", *common, f"data.name={name}", "data.stiffness_profiles=[low]",
-                      f"data.dagger.policy={tiny_policy_dir}", fake, env=here)
+                      f"data.dagger.policy={tiny_policy_dir}", env=fake)
     assert result.returncode == 0, result.stderr[-3000:]
     store = smoke_store / "data" / name
     manifest = json.loads((store / "manifest.json").read_text())
@@ -123,7 +122,7 @@ def test_dagger_store_keeps_every_rollout_with_fresh_partners_and_trains_with_th
     expert_seeds = {e["seed"] for e in expert_manifest["episodes"]}
     assert not expert_seeds & {e["seed"] for e in episodes}
 
-    from pact.data.collection_plan import trial_seed
+    from pact.experiment.collection_plan import trial_seed
 
     first = next(e for e in episodes if e["trial_index"] == 0)
     seeds = [trial_seed(0, dagger_profile_key("low", 1), "right", 0, a) for a in range(6)]
@@ -139,7 +138,7 @@ def test_dagger_store_keeps_every_rollout_with_fresh_partners_and_trains_with_th
 
     # Training reads both stores: the hash names both, the split holds both stores' episodes.
     from pact.data.datamodule import EpisodeDataModule
-    from pact.train import _dataset_hash
+    from pact.training.runner import _dataset_hash
 
     cfg = compose([*common, f"data.aggregate=[{name}]"])
     module = EpisodeDataModule(cfg)
@@ -163,9 +162,9 @@ def test_dagger_store_keeps_every_rollout_with_fresh_partners_and_trains_with_th
 def test_each_rounds_driver_is_the_policy_the_previous_round_trained(tmp_path):
     """The pipeline's collect_dagger<r> overrides (``data.dagger.policy=auto`` with round r-1's
     runs folder) name the very directory train_dagger<r-1> (or train_proposed) exports to."""
-    from pact.dagger import driving_policy_dir
-    from pact.layout import policy_dir
-    from pact.pipeline import plan
+    from pact.common.layout import policy_dir
+    from pact.experiment.dagger import driving_policy_dir
+    from pact.experiment.pipeline import plan
 
     base = ["preset=small", f"paths.output_dir={tmp_path}", "pipeline.dagger_rounds=2"]
     steps = {s.name: list(s.overrides)

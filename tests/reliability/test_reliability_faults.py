@@ -1,7 +1,8 @@
 """Sensor and inference faults in the closed loop (``eval.faults``) never reach the robot.
 
-Every trial runs ``pact.trials.run_policy_trial`` (the eval's own loop) with a tiny random-init
-policy in a 3 s episode, inside :class:`CheckedEnv`, which records every command the robot gets.
+Every trial runs ``pact.experiment.trials.run_policy_trial`` (the eval's own loop) with a tiny
+random-init policy in a 3 s episode, inside :class:`CheckedEnv`, which records every command the
+robot gets.
 For each fault the tests assert: every joint target, K, D and torque is finite; K, D lie between
 the low and high profiles; torques within the FR3 limits; targets within the joint limits; alpha
 moves by at most the slew limit per tick, falls while faulted and comes back once inputs are
@@ -21,7 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from reliability_utils import FAST_SIM, CheckedEnv, compose, make_tiny_policy, trial_settings
 
-from pact.faults import PROBABILITY_KEYS
+from pact.experiment.faults import PROBABILITY_KEYS
 
 torch.set_num_threads(1)
 
@@ -48,20 +49,20 @@ FAULT_CASES = {
 def checked_env(request):
     """Every TransportEnv built by run_policy_trial in this module is a CheckedEnv, and knows
     its trial's policy agent."""
-    import pact.trials
+    import pact.experiment.trials
     import sim.env
 
     cls = CheckedEnv.make()
-    original_env, original_agent = sim.env.TransportEnv, pact.trials.policy_agent
+    original_env, original_agent = sim.env.TransportEnv, pact.experiment.trials.policy_agent
 
     def policy_agent(*args, **kwargs):
         cls.agent = original_agent(*args, **kwargs)
         return cls.agent
 
-    sim.env.TransportEnv, pact.trials.policy_agent = cls, policy_agent
+    sim.env.TransportEnv, pact.experiment.trials.policy_agent = cls, policy_agent
 
     def restore():
-        sim.env.TransportEnv, pact.trials.policy_agent = original_env, original_agent
+        sim.env.TransportEnv, pact.experiment.trials.policy_agent = original_env, original_agent
 
     request.addfinalizer(restore)
     return cls
@@ -90,8 +91,8 @@ def composed(controller: str, extra: list[str] = (), steps: int = EPISODE_STEPS)
 
 
 def run_trial(env_cls, policy, cfg, faults, seed=11, direction="right"):
-    from pact.results import TrialSpec
-    from pact.trials import run_policy_trial
+    from pact.common.results import TrialSpec
+    from pact.experiment.trials import run_policy_trial
 
     result, _ = run_policy_trial(policy, TrialSpec(0, direction, seed),
                                  trial_settings(cfg, faults))
@@ -243,8 +244,8 @@ def test_any_mix_of_faults_keeps_every_command_safe(probabilities, controller, p
 
 def test_scripted_policy_refuses_fault_injection(tmp_path: Path):
     """eval.faults acts on the policy runtime; a scripted run must not pretend it was faulted."""
-    from pact.errors import PactError
-    from pact.eval import _settings
+    from pact.common.errors import PactError
+    from pact.experiment.evaluation import _settings
 
     cfg = compose(["preset=smoke", "+exp=expert", f"paths.output_dir={tmp_path}",
                    "+eval.faults.torque_nan=0.1"])

@@ -17,10 +17,10 @@ import pytest
 import torch
 from reliability_utils import SMOKE_STORE, run_pact
 
-from pact.calibrate import load_calibration
+from pact.common.errors import PactError
+from pact.common.thresholds import load_calibration
 from pact.data import read_manifest
 from pact.data.episode_file import DatasetError, EpisodeReader
-from pact.errors import PactError
 from pact.model import load_policy
 
 torch.set_num_threads(1)
@@ -111,10 +111,10 @@ def test_damaged_policy_directory_is_refused_naming_the_file(damage, tiny_policy
 def test_a_folder_without_an_exported_policy_is_refused_naming_the_setting(tiny_policy_dir,
                                                                           tmp_path):
     """Every stage that takes a policy folder (train's init_from, DAgger's driver, eval, deploy,
-    diagnose) checks it with pact.layout.exported_policy: the error names the setting and the
+    diagnose) checks it with pact.common.layout.exported_policy: the error names the setting and the
     missing file."""
-    from pact.dagger import check_policy_dir
-    from pact.layout import CONFIG_NAME, exported_policy
+    from pact.common.layout import CONFIG_NAME, exported_policy
+    from pact.experiment.dagger import check_policy_dir
 
     policy = copy_policy(tiny_policy_dir, tmp_path)
     assert exported_policy(policy) == policy.resolve()

@@ -17,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import report_fakes as fakes  # noqa: E402
 
-from pact.errors import PactError  # noqa: E402
+from pact.common.errors import PactError  # noqa: E402
 from pact.reporting import (  # noqa: E402
     build,
     build_report,
@@ -231,7 +231,7 @@ def test_missing_inputs_are_listed_not_fatal(tmp_path, fake_inputs):
 def test_report_is_stale_when_an_input_changes_under_the_same_config_hash(tmp_path,
                                                                           fake_inputs):
     """An eval extended by more trials keeps its config hash; the report must still rebuild."""
-    from pact.report import up_to_date
+    from pact.reporting.stage import up_to_date
 
     path = fakes.write_eval_run(tmp_path, "proposed")
     cfg = fakes.make_cfg(tmp_path, logger_kind="none", video=False)

@@ -14,7 +14,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import report_fakes as fakes  # noqa: E402
 
-from pact.errors import PactError  # noqa: E402
+from pact.common.errors import PactError  # noqa: E402
 from pact.reporting import build_sweep_report  # noqa: E402
 from pact.reporting.figures import DPI  # noqa: E402
 from pact.reporting.markdown import find_table  # noqa: E402

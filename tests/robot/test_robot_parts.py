@@ -11,12 +11,12 @@ from robot_test_utils import HOME_Q, make_tiny_policy
 
 
 def test_synthetic_camera_moves_then_turns_black_or_freezes():
+    from pact.control.config import SafetyConfig
     from pact.control.input_checks import InputChecks
-    from pact.control.runtime_config import RuntimeConfig
     from pact.robot.camera import SyntheticCamera
 
     now = [0.0]
-    checks = InputChecks(RuntimeConfig(frozen_image_steps=3))
+    checks = InputChecks(SafetyConfig(frozen_image_steps=3, external_torque_limit=None))
     torque = np.zeros(7)
     black = SyntheticCamera(64, 48, "black", 1.0, clock=lambda: now[0])
     frozen = SyntheticCamera(64, 48, "frozen", 1.0, clock=lambda: now[0])

@@ -114,7 +114,7 @@ def test_hydra_composes_the_typed_sections_to_the_former_values(name: str):
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    import pact.config  # noqa: F401  (registers the schema)
+    import pact.config.registry  # noqa: F401  (registers the schema)
 
     with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
         overrides = ["preset=paper", "harness=v1", f"human={name}"]  # paper: 640x480

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from sim_test_utils import load_configs
 
-from pact.agents import ScriptedAgent
+from pact.common.results import TrialSpec
 from pact.control.loop import TickSchedule, run_episode, run_step
 from pact.control.recorder import EpisodeRecorder
-from pact.results import TrialSpec
+from pact.experiment.agents import ScriptedAgent
 from sim.env import TransportEnv, urdf_joint_limits
 
 

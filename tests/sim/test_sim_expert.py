@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from sim_test_utils import load_configs
 
-from pact.trials import run_scripted_trial as run_trial
+from pact.experiment.trials import run_scripted_trial as run_trial
 from sim.expert import RELABEL_MAX_LEAD, ScriptedController, pad_force_from_torque
 from sim.task import DIRECTIONS, Phase
 

@@ -261,7 +261,7 @@ def test_v1_draws_and_records_are_untouched_by_v2():
 def test_hydra_composes_human_v2():
     from hydra import compose, initialize_config_dir
 
-    import pact.config  # noqa: F401  (registers the schema)
+    import pact.config.registry  # noqa: F401  (registers the schema)
 
     with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("config", overrides=["human=v2"])

@@ -39,7 +39,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sim_test_utils import load_configs  # noqa: E402
 
-from pact.trials import run_scripted_trial  # noqa: E402
+from pact.experiment.trials import run_scripted_trial  # noqa: E402
 
 GOLDEN = Path(__file__).resolve().parent / "golden" / "scripted_records.npz"
 CASES = [("backward", "low", 1, "expert"), ("right", "high", 4, "expert"),

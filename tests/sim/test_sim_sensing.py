@@ -15,11 +15,11 @@ import pytest
 from sim_test_utils import load_configs
 from test_sim_robot import D_HIGH, K_HIGH, Q_HOLD, connect, tick
 
-from pact.agents import ScriptedAgent
+from pact.common.results import TrialSpec
+from pact.control.config import SafetyConfig
 from pact.control.input_checks import InputChecks
 from pact.control.loop import run_episode
-from pact.control.runtime_config import RuntimeConfig
-from pact.results import TrialSpec
+from pact.experiment.agents import ScriptedAgent
 from sim.config import LIBFRANKA_EXAMPLE_CARTESIAN_THRESHOLDS, TaskConfig
 from sim.env import TransportEnv
 from sim.robot import FR3, RobotConfig, low_pass_coefficient
@@ -291,7 +291,7 @@ def _still_frames(noise_std: float, seed: int, count: int) -> list[np.ndarray]:
 
 
 def _frozen_flags(frames: list[np.ndarray]) -> list[bool]:
-    checks = InputChecks(RuntimeConfig(frozen_image_steps=5, external_torque_limit=None))
+    checks = InputChecks(SafetyConfig(frozen_image_steps=5, external_torque_limit=None))
     return ["frozen_image" in checks.faults(frame, np.zeros(7)) for frame in frames]
 
 

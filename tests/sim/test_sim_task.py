@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from sim_test_utils import load_configs
 
-from pact.agents import resolve_gains
-from pact.trials import run_scripted_trial as run_trial
+from pact.experiment.agents import resolve_gains
+from pact.experiment.trials import run_scripted_trial as run_trial
 from sim.task import (
     DIRECTION_VECTORS,
     DIRECTIONS,

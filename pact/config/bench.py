@@ -1,0 +1,53 @@
+"""The ``bench`` section: python -m pact.bench (pact/benchmarks). Its own module, as
+``pact.config.diagnose``, to keep pact/config/stages.py short."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from pact.config.stages import _at_least, _fail
+
+BENCH_SECTIONS = ("inference", "control", "simulation", "training", "collection")
+
+@dataclass
+class BenchConfig:
+    """``python -m pact.bench``: timings of the loop's parts against its budgets.
+
+    Args:
+        repeats: timed repeats per figure.
+        warmup: untimed calls before them.
+        sizes: model sizes (preset names) whose inference and training are measured.
+        sections: sections run (null: all of inference, control, simulation, training,
+            collection).
+        paper_repeats: repeats at paper size (a paper-size M = 10 sample takes about 1 s on CPU).
+        threads: torch threads per measured process (2 thrash on 2 shared cores).
+        thread_sweep: thread counts the run's own size is timed at again.
+        isolate: one process per job, so each peak RSS is its own.
+        train_steps: timed optimiser steps per size.
+        max_cpu_train_batch: training batch cap on CPU (null: the preset's; its batch is
+            recorded too).
+        control_ticks: 500 Hz ticks per control timing run.
+        collect_episodes: expert episodes recorded by the collection section.
+    """
+
+    repeats: int = 20
+    warmup: int = 3
+    sizes: list[str] = field(default_factory=lambda: ["smoke", "small", "paper"])
+    sections: list[str] | None = None
+    paper_repeats: int = 3
+    threads: int = 1
+    thread_sweep: list[int] = field(default_factory=lambda: [1, 2])
+    isolate: bool = True
+    train_steps: int = 5
+    max_cpu_train_batch: int | None = 8
+    control_ticks: int = 2000
+    collect_episodes: int = 1
+
+    def __post_init__(self) -> None:
+        _at_least("bench", self, 1, "repeats", "paper_repeats", "threads", "train_steps",
+                  "control_ticks", "collect_episodes", "max_cpu_train_batch")
+        _at_least("bench", self, 0, "warmup")
+        unknown = [s for s in self.sections or [] if s not in BENCH_SECTIONS]
+        if unknown:
+            _fail("bench.sections", list(self.sections or []),
+                  f"unknown {unknown}; expected some of {list(BENCH_SECTIONS)}")
