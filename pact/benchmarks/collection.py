@@ -2,9 +2,8 @@
 
 Each episode goes through ``pact.experiment.collection.record_episode``, the collector's own worker
 function: the expert trial with the camera at 30 Hz (re-seeded when the expert fails), validation,
-encoding
-at ``data.store_image_size`` with the store's image codec, and the write of the episode file
-(into a temporary directory, deleted afterwards). Figures are for one worker process;
+encoding at ``data.store_image_size`` with the store's image codec, and the write of the episode
+file (into a temporary directory, deleted afterwards). Figures are for one worker process;
 ``data.num_workers`` processes run side by side.
 """
 

@@ -7,8 +7,7 @@
 - ``policy_trial``: a whole evaluation trial of a random-init policy through
   ``pact.experiment.trials.run_policy_trial`` (rendering at 30 Hz, M samples every 4 steps, the
   adaptive loop). Its action statistics centre the policy's chunks on the home pose (std 0.01 rad),
-  so the
-  arm holds still rather than flailing into the torque reflex.
+  so the arm holds still rather than flailing into the torque reflex.
 
 Real-time factor = simulated seconds / wall seconds (> 1: faster than real time).
 """

@@ -4,8 +4,7 @@ FACTR's). Plain constants, no imports: any layer may read them.
 Two kinds of use: the typed configs take their defaults from here (``pact/control/config.py``,
 ``pact/model/config.py``, ``pact/config/stages.py``), and the report and bench quote them beside
 what a run measured. Table I (the stiffness and damping gains) is code, not only a reference, and
-lives
-in ``pact.control.profiles``.
+lives in ``pact.control.profiles``.
 """
 
 from __future__ import annotations

@@ -20,8 +20,8 @@ class PipelineConfig:
         dagger_rounds: DAgger rounds after the first training (0: the paper's pipeline). Round
             r collects ``<data.name>_dagger<r>`` with round r-1's policy driving
             (pact.experiment.dagger) and trains on the expert store plus rounds 1..r into
-            ``<paths.runs_dir>_dagger<r>``;
-            FACTR, calibration, evaluation and the report use the last round's.
+            ``<paths.runs_dir>_dagger<r>``; FACTR, calibration, evaluation and the report use the
+            last round's.
         dagger_steps: optimiser steps of a round's training, which then starts from round
             r-1's weights (trainer.init_from; null: trainer.max_steps from scratch).
         first_steps: optimiser steps of the first training (train_proposed) when DAgger rounds

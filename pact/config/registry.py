@@ -2,8 +2,7 @@
 
 Every section is a documented dataclass and the dataclasses are the defaults
 (``pact/config/stages.py`` for the stages, ``pact/model/config.py``, ``pact/control/config.py``);
-``conf/**/*.yaml`` only
-selects and overrides. Registered here:
+``conf/**/*.yaml`` only selects and overrides. Registered here:
 
 - ``config_schema``: the root (listed first in ``conf/config.yaml``'s defaults);
 - ``controller/base_adaptive`` and ``controller/base_fixed``: the two controller schemas, each

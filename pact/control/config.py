@@ -2,11 +2,10 @@
 
 Plain dataclasses (no Hydra, no OmegaConf): ``pact.config.registry`` registers them in Hydra's
 ConfigStore, so a misspelt key or a wrong type fails while composing, and ``validate_config``
-builds them
-(``OmegaConf.to_object``), which runs the range checks of ``__post_init__``. The defaults are the
-paper's (``pact.common.paper``, Table I from ``pact.control.profiles``); the YAML files under
-``conf/controller/`` only pick the schema, the profiles and the name. Code that runs the loop
-reads the resolved mapping (``gain_controller_from_config``, ``RuntimeConfig.from_mapping``).
+builds them (``OmegaConf.to_object``), which runs the range checks of ``__post_init__``. The
+defaults are the paper's (``pact.common.paper``, Table I from ``pact.control.profiles``); the YAML
+files under ``conf/controller/`` only pick the schema, the profiles and the name. Code that runs the
+loop reads the resolved mapping (``gain_controller_from_config``, ``RuntimeConfig.from_mapping``).
 """
 
 from __future__ import annotations

@@ -15,8 +15,7 @@ What happens inside, with the paper's defaults (``RuntimeConfig``: the controlle
 
 - Inference every 4 observation steps: ``sample_fn(observation)`` gives M chunks (M, k+1, d_a)
   in normalised action space. All M go to the gain controller's ``observe`` (the action-deviation
-  signal);
-  sample 0 is the control candidate, de-normalised and stored (30 steps) in the ensembler.
+  signal); sample 0 is the control candidate, de-normalised and stored (30 steps) in the ensembler.
   With ``execute_prior_mean`` it gives M + 1: row 0 (the prior-mean chunk) is the candidate and
   rows 1..M drive the signal.
 - At every step a usable tau_ext advances the torque change (tau_ext minus its 1 s baseline,

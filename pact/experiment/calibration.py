@@ -21,7 +21,7 @@ from pact.common.errors import PactError
 from pact.common.layout import CONFIG_NAME, resolve_policy_path
 from pact.common.paper import SIGMA_THRESHOLDS as PAPER_THRESHOLDS
 from pact.common.results import Calibration
-from pact.common.thresholds import calibration_file, load_calibration  # noqa: F401
+from pact.common.thresholds import calibration_file
 from pact.common.utils import (
     atomic_write_json,
     config_hash,

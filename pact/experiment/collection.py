@@ -13,8 +13,7 @@ What a run guarantees:
   attempt seed (up to ``data.max_reseeds`` times) and every failure is listed in the manifest.
 - ``data.dagger.policy=<dir>`` records DAgger rollouts instead (pact.experiment.dagger): the policy
   drives, the expert labels, fresh partner seeds per round; a rollout is kept with its outcome,
-  success
-  or failure, when the expert read the partner's direction (else it is re-run, as above).
+  success or failure, when the expert read the partner's direction (else it is re-run, as above).
 - Resumable and atomic, and it never silently overwrites data (pact.data.store holds the store
   while a run adds to it): an interrupt loses at most the episodes in progress, a re-run
   collects only what is missing (a deleted episode comes back byte-identical) and writes nothing
@@ -36,7 +35,6 @@ from typing import Any
 
 from omegaconf import DictConfig
 
-from pact.config.cli import CONF_DIR  # noqa: F401  (CONF_DIR: the config tree)
 from pact.data.episode_file import (
     DatasetError,
     encode_episode,

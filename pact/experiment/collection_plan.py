@@ -80,8 +80,7 @@ def profile_gains(data_cfg: DictConfig | dict, stiffness: str) -> dict[str, list
 def dagger_options(cfg: DictConfig) -> dict[str, Any] | None:
     """What decides a DAgger store's rollouts besides sim, human and seed (pact.experiment.dagger),
     or None for an expert store: the driving policy's training hash (not its path, so a moved
-    outputs
-    folder keeps its stores), the round, and the runtime settings eval would run it with."""
+    outputs folder keeps its stores), the round, and the runtime settings eval would run it with."""
     from pact.experiment.dagger import check_policy_dir, driving_policy_dir
 
     policy = driving_policy_dir(cfg)

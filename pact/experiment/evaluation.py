@@ -52,7 +52,7 @@ from pact.common.utils import (
     to_container,
 )
 from pact.experiment.faults import PROBABILITY_KEYS
-from pact.experiment.protocol import trial_plan  # noqa: F401  (re-exported: the eval's plan)
+from pact.experiment.protocol import trial_plan
 
 log = logging.getLogger(__name__)
 SCRIPTED_POLICIES = ("expert", "hold", "wrong")

@@ -9,9 +9,8 @@ DAgger rounds (``pipeline.dagger_rounds``, issue 15; 0 in the paper's presets): 
 ``<data.name>_dagger<r>`` with round r-1's policy driving and the expert labelling
 (``collect_dagger<r>``, pact.experiment.dagger), then trains on the expert store plus rounds 1..r
 into ``<paths.runs_dir>_dagger<r>`` (``train_dagger<r>``; with ``pipeline.dagger_steps`` it
-fine-tunes
-round r-1's weights). Every later stage reads the last round's runs: the printed commands of
-each stage (logged) are what runs it alone.
+fine-tunes round r-1's weights). Every later stage reads the last round's runs: the printed
+commands of each stage (logged) are what runs it alone.
 """
 
 from __future__ import annotations

@@ -2,8 +2,8 @@
 
 - ``run_scripted_trial``: the scripted expert (or hold / wrong) at fixed gains; what the collector
   records demonstrations with (``pact.experiment.collection.trial_function``) and what
-``+exp=expert`` evaluates. - ``run_policy_trial``: a learned policy through ``PolicyRuntime`` (with
-the eval's fault
+  ``+exp=expert`` evaluates.
+- ``run_policy_trial``: a learned policy through ``PolicyRuntime`` (with the eval's fault
   overlay); what ``pact.eval`` and the benchmarks run.
 
 Both build a ``sim.env.TransportEnv``, an agent, an ``EpisodeRecorder``, and call
