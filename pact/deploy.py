@@ -7,14 +7,12 @@ flag that is not a Hydra override: ``--dry-run`` (``robot.dry_run=true``).
 import sys
 
 from pact.config.cli import entry_point
-from pact.robot.connect import ensure_zeroed_heap
 from pact.robot.deployment import run
 
 
 def main() -> None:
     if "--dry-run" in sys.argv:
         sys.argv = [a for a in sys.argv if a != "--dry-run"] + ["robot.dry_run=true"]
-    ensure_zeroed_heap("pact.deploy")  # libfranka needs it: pact/robot/connect.py
     entry_point(run, "deploy")()
 
 

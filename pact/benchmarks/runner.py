@@ -19,7 +19,7 @@ from omegaconf import DictConfig
 
 from pact.common.errors import PactError
 from pact.common.utils import to_container
-from pact.config.bench import BENCH_SECTIONS, BenchConfig
+from pact.config.bench import BENCH_SECTIONS, DEFAULT_SECTIONS, BenchConfig
 
 SECTIONS = BENCH_SECTIONS
 # Sizes whose CPU figures take seconds per call get fewer repeats (bench.paper_repeats).
@@ -66,7 +66,7 @@ class BenchSettings:
             repeats=int(checked.repeats), warmup=int(checked.warmup),
             paper_repeats=int(checked.paper_repeats),
             sizes=[str(s) for s in checked.sizes],
-            sections=list(checked.sections or SECTIONS), threads=int(checked.threads),
+            sections=list(checked.sections or DEFAULT_SECTIONS), threads=int(checked.threads),
             thread_sweep=[int(t) for t in checked.thread_sweep],
             isolate=bool(checked.isolate), train_steps=int(checked.train_steps),
             max_cpu_train_batch=checked.max_cpu_train_batch,
@@ -119,6 +119,12 @@ def plan_jobs(cfg: DictConfig, settings: BenchSettings, specs: dict[str, dict[st
                     max_cpu_batch=(settings.max_cpu_train_batch if size in SLOW_SIZES
                                    else None), threads=settings.threads,
                     seed=seed)))
+        elif section == "bridge":
+            jobs.append(Job("bridge", "bridge:bench_bridge", dict(
+                model=model, trainer=to_container(cfg.trainer), preset=str(cfg.preset_name),
+                seconds=float(cfg.bench.bridge_seconds),
+                trainings=int(cfg.bench.bridge_trainings),
+                settle_s=float(cfg.bench.bridge_settle_s))))
         elif section == "collection":
             jobs.append(Job("collection", "collection:bench_collection", dict(
                 data=to_container(cfg.data), sim_cfg=sim, human_cfg=human, seed=seed,

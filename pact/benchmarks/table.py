@@ -8,6 +8,9 @@ from typing import Any
 BATCHED_RATIO_GOAL = 0.25  # batched M = 10 / ten sequential single-sample calls
 SMALL_M10_GOAL_MS = 30.0  # small-size batched M = 10 median on this CPU
 CONTROL_TICK_GOAL_US = 20.0  # 1 % of the 2 ms period
+# The bridge's 500 Hz reference against franky-sim (issue 30): lateness against the robot's clock
+BRIDGE_TICK_P99_GOAL_MS = 2.0
+BRIDGE_TICK_MAX_GOAL_MS = 5.0
 GOAL_SIZE = "small"
 
 
@@ -33,7 +36,19 @@ def goals(sections: dict[str, Any]) -> list[dict[str, Any]]:
     value = control.get("worst_median_us") if control and "error" not in control else None
     out.append(_goal("control_tick_us", value, CONTROL_TICK_GOAL_US, "us",
                      "control.worst_median_us"))
+    for name, trial in _bridge_trials(sections):
+        late = trial.get("tick_late_ms") or {}
+        out.append(_goal(f"bridge_tick_late_p99_ms/{name}", late.get("p99"),
+                         BRIDGE_TICK_P99_GOAL_MS, "ms", f"bridge.{name}.tick_late_ms"))
+        out.append(_goal(f"bridge_tick_late_max_ms/{name}", late.get("max"),
+                         BRIDGE_TICK_MAX_GOAL_MS, "ms", f"bridge.{name}.tick_late_ms"))
     return out
+
+
+def _bridge_trials(sections: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    bridge = sections.get("bridge") or {}
+    return [(name, trial) for name, trial in bridge.items()
+            if isinstance(trial, dict) and "error" not in trial and "tick_late_ms" in trial]
 
 
 def _stat(summary: dict[str, Any] | None) -> tuple[str, str, str]:
@@ -111,6 +126,20 @@ def table_rows(report: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
                      f"{collection['episodes_per_minute']:.3g}", "", "1/min"))
         rows.append(("collection", "bytes per episode",
                      f"{collection['bytes_per_episode']['median'] / 1e6:.3g}", "", "MB"))
+    for name, trial in _bridge_trials(sections):
+        late, gap = trial["tick_late_ms"], trial.get("reference_gap_wall_ms") or {}
+        rows.append(("bridge", f"{name}: tick lateness (median / p99 / max)",
+                     f"{late['median']:.3g}", f"{late['p99']:.3g} / {late['max']:.3g}", "ms"))
+        if gap:
+            rows.append(("bridge", f"{name}: wall gap between references (median / p99 / max)",
+                         f"{gap['median']:.3g}", f"{gap['p99']:.3g} / {gap['max']:.3g}", "ms"))
+        if trial.get("robot_clock_per_wall"):
+            rows.append(("bridge", f"{name}: robot clock per wall second",
+                         f"{trial['robot_clock_per_wall']:.3g}", "", ""))
+        answer = trial.get("inference_latency_ms") or {}
+        if answer:
+            rows.append(("bridge", f"{name}: policy answer latency (median / max)",
+                         f"{answer['median']:.3g}", f"{answer['max']:.3g}", "ms"))
     for key, mb in report["memory_peak_rss_mb"].items():
         rows.append(("memory", f"peak RSS {key}", f"{mb:.0f}", "", "MB"))
     for section, result in sections.items():

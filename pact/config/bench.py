@@ -7,7 +7,9 @@ from dataclasses import dataclass, field
 
 from pact.config.stages import _at_least, _fail
 
-BENCH_SECTIONS = ("inference", "control", "simulation", "training", "collection")
+BENCH_SECTIONS = ("inference", "control", "simulation", "training", "collection", "bridge")
+# bridge starts franky-sim and two trainings (about 2 minutes): run when named only
+DEFAULT_SECTIONS = ("inference", "control", "simulation", "training", "collection")
 
 @dataclass
 class BenchConfig:
@@ -17,8 +19,8 @@ class BenchConfig:
         repeats: timed repeats per figure.
         warmup: untimed calls before them.
         sizes: model sizes (preset names) whose inference and training are measured.
-        sections: sections run (null: all of inference, control, simulation, training,
-            collection).
+        sections: sections run (null: inference, control, simulation, training, collection;
+            ``bridge``, the robot bridge against franky-sim, runs only when named).
         paper_repeats: repeats at paper size (a paper-size M = 10 sample takes about 1 s on CPU).
         threads: torch threads per measured process (2 thrash on 2 shared cores).
         thread_sweep: thread counts the run's own size is timed at again.
@@ -28,6 +30,9 @@ class BenchConfig:
             recorded too).
         control_ticks: 500 Hz ticks per control timing run.
         collect_episodes: expert episodes recorded by the collection section.
+        bridge_seconds: length of each bridge trial against franky-sim (s).
+        bridge_trainings: training processes beside the bridge's second trial (0: quiet only).
+        bridge_settle_s: how long the trainings run before that trial (past their start-up).
     """
 
     repeats: int = 20
@@ -42,6 +47,9 @@ class BenchConfig:
     max_cpu_train_batch: int | None = 8
     control_ticks: int = 2000
     collect_episodes: int = 1
+    bridge_seconds: float = 14.0
+    bridge_trainings: int = 2
+    bridge_settle_s: float = 30.0
 
     def __post_init__(self) -> None:
         _at_least("bench", self, 1, "repeats", "paper_repeats", "threads", "train_steps",

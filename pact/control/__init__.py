@@ -8,6 +8,7 @@ The same code drives the simulated and (in principle) a real FR3:
   ``FixedGains`` and ``gain_controller_from_config``;
 - ``ensemble``: ``TemporalEnsembler`` (ACT-style exponential weights);
 - ``runtime``: ``PolicyRuntime``, the policy's scheduler with its fault handling (an agent);
+- ``runtime_records``: its event names, per-step records and in-flight entries;
 - ``loop``: the episode runner (``TickSchedule``, ``interpolate_target``, ``run_step``,
   ``run_episode``): the one 500 Hz loop that the sim, a replay and a real robot share;
 - ``recorder``: ``EpisodeRecorder``, one row per 30 Hz step for datasets and traces;
@@ -32,7 +33,8 @@ from pact.control.ensemble import TemporalEnsembler, ensemble_weights
 from pact.control.loop import TickSchedule, interpolate_target, run_episode, run_step
 from pact.control.recorder import EpisodeRecorder
 from pact.control.replay import ReplayRobot
-from pact.control.runtime import FAULT_EVENTS, PolicyRuntime, RuntimeConfig, StepRecord
+from pact.control.runtime import PolicyRuntime, RuntimeConfig
+from pact.control.runtime_records import FAULT_EVENTS, StepRecord
 from pact.control.stiffness import (
     AdaptiveStiffness,
     FixedGains,

@@ -31,18 +31,33 @@ _INFO_SHAPES = {"box_pose": 7, "human_force": 3}
 
 
 class EpisodeRecorder:
-    """Rows of one episode; ``frames``: keep the camera images (else none are stored)."""
+    """Rows of one episode; ``frames``: keep the camera images (else none are stored).
 
-    def __init__(self, frames: bool = True) -> None:
+    ``frame_shape`` (H, W, 3): a robot's camera may return no frame at a step (a
+    ``missing_image`` fault); that row then stores an all-black frame of this shape, so the
+    images stay one per step, and a black frame is what every reader (and the runtime's
+    black-image check) takes for no image. Without it (the harness, which always renders) a
+    missing frame is an error.
+    """
+
+    def __init__(self, frames: bool = True, frame_shape: tuple[int, int, int] | None = None
+                 ) -> None:
         self.frames = bool(frames)
+        self.frame_shape = None if frame_shape is None else tuple(int(v) for v in frame_shape)
         self.rows: dict[str, list] = {key: [] for key in (*EPISODE_KEYS, "sigma_norm", "alpha",
                                                           "box_displacement")}
 
     def add(self, obs: Mapping[str, Any], info: Mapping[str, Any], command) -> None:
         """One row: ``command`` is the loop's ``StepCommand`` for this step."""
         rows = self.rows
-        if self.frames and obs.get("image") is not None:
-            rows["image"].append(obs["image"])
+        if self.frames:
+            image = obs.get("image")
+            if image is None:
+                if self.frame_shape is None:
+                    raise ValueError(f"step {len(rows['joint_target'])}: no image to record "
+                                     "(EpisodeRecorder(frame_shape=...) records a black frame)")
+                image = np.zeros(self.frame_shape, np.uint8)
+            rows["image"].append(image)
         for key in ("external_torque", "joint_position", "joint_velocity"):
             rows[key].append(obs[key])
         rows["joint_target"].append(np.asarray(command.joint_target, dtype=np.float32))

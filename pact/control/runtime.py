@@ -25,6 +25,13 @@ What happens inside, with the paper's defaults (``RuntimeConfig``: the controlle
 - Optionally a result is applied only after its latency (``delay_by_latency``), as a real robot
   would feel it: the configured ``inference_latency_s`` (reproducible) or, if None, the measured
   one; while a result is in flight the next inference waits (one worker).
+- On a robot ``sample_fn`` does not block: it returns a pending answer (anything with ``poll()``
+  -> chunks or None, raising on failure, and ``overdue()``; ``pact.robot.policy_process``). The
+  same in-flight queue holds it; at every step it is polled and, once arrived, applied at that
+  step (its actions before that step are never served). Its watchdog: a pending answer still
+  missing when ``overdue()`` turns true is an ``inference_late`` fault (the low profile) at once;
+  the answer is still applied when it comes, and the next inference waits for it (one worker).
+  So the harness (latency modelled in steps) and the robot (latency as it happens) run one queue.
 
 Faults, none of which ever reaches the robot as a non-finite or out-of-limit command:
 
@@ -46,7 +53,6 @@ import math
 import time
 from collections import Counter
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -56,66 +62,12 @@ from pact.control.input_checks import TORQUE_FAULTS, InputChecks
 from pact.control.observation import Observation
 from pact.control.profiles import NUM_JOINTS
 from pact.control.runtime_config import RuntimeConfig
+from pact.control.runtime_records import InFlight, StepRecord
 from pact.control.stiffness import AdaptiveStiffness, FixedGains
 from pact.control.torque_change import TorqueChangeFilter
 
-# Event names counted in ``PolicyRuntime.events``; the first group are faults.
-FAULT_EVENTS = (
-    *TORQUE_FAULTS,
-    "missing_image",
-    "nonfinite_image",
-    "black_image",
-    "frozen_image",
-    "inference_error",
-    "nonfinite_policy_output",
-    "nonfinite_joint_target",
-    "inference_late",
-)
-OTHER_EVENTS = (
-    "inference",  # an inference ran and returned usable chunks
-    "inference_skipped",  # one was due but the inputs were bad
-    "inference_deferred",  # one was due but the previous result was still in flight
-    "result_applied",  # a result reached the gain controller and the ensembler
-    "dispatch",  # a segment of ensembled targets was dispatched
-    "target_held",  # a step served the last valid target (fault, or nothing covered it)
-    "target_clipped",  # a served target was clipped to the joint limits
-    "fault_step",  # a step with at least one fault
-)
-
 SampleFn = Callable[[Observation], np.ndarray]  # -> (M[+1], k+1, d_a) normalised chunks
 DenormalizeFn = Callable[[np.ndarray], np.ndarray]
-
-
-@dataclass
-class StepRecord:
-    """What the runtime did at one observation step (one row of the trial log)."""
-
-    step: int
-    inference: bool = False  # an inference ran at this step (successful or not)
-    latency_s: float = math.nan  # its measured latency
-    applied_from_step: int | None = None  # observation step of a result applied at this step
-    sigma_norm: float = math.nan  # the gain controller's answer to that result
-    alpha_target: float = math.nan  # after this step's events
-    dispatched: bool = False
-    target_held: bool = False
-    target_clipped: bool = False
-    faults: list[str] = field(default_factory=list)
-    error: str | None = None  # the message of a sample_fn exception
-
-    def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-
-@dataclass
-class _InFlight:
-    """An inference result waiting for its latency to pass."""
-
-    obs_step: int
-    apply_step: int
-    chunks: np.ndarray  # (M, k+1, d_a), normalised, finite
-    joint_chunk: np.ndarray  # (k+1, 7), de-normalised control candidate
-    late: bool
-    external_torque: np.ndarray  # (7,) the tau_ext it was inferred from (a force signal reads it)
 
 
 class PolicyRuntime:
@@ -172,7 +124,7 @@ class PolicyRuntime:
         self.events.clear()
         self.log.clear()
         self.latencies_s.clear()
-        self._in_flight: list[_InFlight] = []
+        self._in_flight: list[InFlight] = []
         self._segment: dict[int, np.ndarray | None] = {}
         self._inference_due_step: int | None = None  # None: due at the first step
         self._dispatch_due_step: int | None = None
@@ -322,15 +274,35 @@ class PolicyRuntime:
             record.error = f"{type(error).__name__}: {error}"
             self._fault("inference_error", record)
             return
+        torque = np.asarray(observation.external_torque, dtype=np.float64)
+        if hasattr(chunks, "poll"):  # a robot's pending answer: resolved by _poll_pending
+            self._in_flight.append(InFlight(step, None, None, None, False, torque,
+                                             pending=chunks, record=record))
+            return
         latency = self.clock() - start
+        resolved = self._resolve(step, chunks, latency, torque, record)
+        if resolved is None:
+            return
+        delay = int(extra_delay_steps)
+        if self.config.latency.delay_by_latency:
+            fixed = self.config.latency.inference_latency_s
+            applied = latency if fixed is None else fixed
+            delay += math.floor(applied * self.controller.rates.obs_hz)
+        late_after = self.controller.safety.late_after_steps
+        resolved.apply_step = step + delay
+        resolved.late = late_after is not None and delay > late_after
+        self._in_flight.append(resolved)
+
+    def _resolve(self, obs_step: int, chunks: Any, latency: float, torque: np.ndarray,
+                 record: StepRecord) -> InFlight | None:
+        """An answer -> an in-flight result (apply_step unset), or None after a fault."""
         record.latency_s = latency
         self.latencies_s.append(latency)
-
         chunks = np.asarray(chunks, dtype=np.float64)
         self._check_chunk_shape(chunks)
         if not np.all(np.isfinite(chunks)):
             self._fault("nonfinite_policy_output", record)
-            return
+            return None
         joint_chunk = np.asarray(self.denormalize_fn(chunks[0]), dtype=np.float64)
         if self.config.execute_prior_mean:
             chunks = chunks[1:]  # row 0 drives the robot; the M samples drive the signal
@@ -341,17 +313,34 @@ class PolicyRuntime:
             )
         if not np.all(np.isfinite(joint_chunk)):
             self._fault("nonfinite_joint_target", record)
-            return
+            return None
         self.events["inference"] += 1
-        delay = int(extra_delay_steps)
-        if self.config.latency.delay_by_latency:
-            fixed = self.config.latency.inference_latency_s
-            applied = latency if fixed is None else fixed
-            delay += math.floor(applied * self.controller.rates.obs_hz)
-        late_after = self.controller.safety.late_after_steps
-        late = late_after is not None and delay > late_after
-        self._in_flight.append(_InFlight(step, step + delay, chunks, joint_chunk, late,
-                                         np.asarray(observation.external_torque, dtype=np.float64)))
+        return InFlight(obs_step, None, chunks, joint_chunk, False, torque)
+
+    def _poll_pending(self, step: int, record: StepRecord) -> None:
+        """A robot's pending answers: arrived -> applied at this step; failed -> a fault;
+        missing past its deadline -> the watchdog's inference_late fault (once)."""
+        for index, entry in enumerate(self._in_flight):
+            if entry.pending is None:
+                continue
+            try:
+                chunks = entry.pending.poll()
+            except Exception as error:
+                record.error = f"{type(error).__name__}: {error}"
+                self._fault("inference_error", record)
+                self._in_flight[index] = None
+                continue
+            if chunks is None:
+                if not entry.late and entry.pending.overdue():
+                    entry.late = True  # reported now; the answer is still applied later
+                    self._fault("inference_late", record)
+                continue
+            resolved = self._resolve(entry.obs_step, chunks, entry.pending.latency_s,
+                                     entry.external_torque, entry.record)
+            if resolved is not None:
+                resolved.apply_step = step
+            self._in_flight[index] = resolved
+        self._in_flight = [entry for entry in self._in_flight if entry is not None]
 
     def _check_chunk_shape(self, chunks: np.ndarray) -> None:
         # A wrong shape is a wiring bug, not a sensor fault: fail loudly.
@@ -369,7 +358,9 @@ class PolicyRuntime:
             )
 
     def _apply_arrived_results(self, step: int, record: StepRecord) -> None:
-        while self._in_flight and self._in_flight[0].apply_step <= step:
+        self._poll_pending(step, record)
+        while (self._in_flight and self._in_flight[0].apply_step is not None
+               and self._in_flight[0].apply_step <= step):
             result = self._in_flight.pop(0)
             record.sigma_norm = self.gain_controller.observe(result.chunks,
                                                              result.external_torque)
@@ -377,7 +368,7 @@ class PolicyRuntime:
             record.applied_from_step = result.obs_step
             self.ensembler.add(result.obs_step, result.joint_chunk)
             self.events["result_applied"] += 1
-            if result.late:
+            if result.late:  # the harness's modelled lateness (a robot's: _poll_pending)
                 self._fault("inference_late", record)
 
     def _dispatch(self, step: int, record: StepRecord) -> None:

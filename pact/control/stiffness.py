@@ -117,6 +117,12 @@ class _SlewBlendedGains:
         self.alpha_target = self.alpha0
         self._gains_alpha = math.nan
 
+    def gains_at_reset(self) -> tuple[np.ndarray, np.ndarray]:
+        """(K (7,), D (7,)) of the first tick after ``reset()``: alpha0's blend, the gains a
+        robot's motion starts at so that the first tick is no step."""
+        gains = stiffness_blend(self.alpha0, self._high, self._low)
+        return gains[0].copy(), gains[1].copy()
+
     def fault(self) -> None:
         """Fail-safe: head for the low, compliant profile; the next valid observe recovers."""
         self.alpha_target = 0.0

@@ -14,7 +14,7 @@ from sim.sensor_config import (
 )
 
 CAMERA_KINDS = ("opencv", "realsense", "synthetic")
-SYNTHETIC_FAULTS = ("none", "black", "frozen")
+SYNTHETIC_FAULTS = ("none", "black", "frozen", "stall")
 
 
 @dataclass
@@ -28,7 +28,17 @@ class CameraSourceConfig:
         are then resized to ``sim.camera.width x height``, the size the policy was trained on
         (the harness renders at that size), so the policy's own preprocessing runs unchanged.
     fps: frames per second asked of the camera (the paper's 30).
-    synthetic_fault: none | black | frozen: the synthetic camera turns black or freezes ...
+    max_frame_age_s: the oldest a frame may be (since it was grabbed) for a read to return it; a
+        read never waits (it runs between two 2 ms ticks of the 500 Hz loop): it returns the
+        newest frame at once, or None if that is older than this (none yet, or a camera stalled,
+        dead or unplugged), which is a ``missing_image`` fault (the low profile), never a hang
+        or an abort. 0.1 s: about three frame periods at 30 fps (33 ms), so a late or dropped
+        frame is tolerated, yet below the paper's 133 ms inference period, so a stopped camera
+        is a fault before the next inference. A frame read twice (the loop reading faster than
+        the camera delivers) is no fault: the frozen check needs ``frozen_image_steps``
+        identical frames in a row.
+    synthetic_fault: none | black | frozen | stall: the synthetic camera turns black, freezes or
+        stops delivering frames (each read then None once the last is max_frame_age_s old) ...
     synthetic_fault_after_s: ... this many seconds after its first frame (tests the fail-safe).
     """
 
@@ -37,6 +47,7 @@ class CameraSourceConfig:
     capture_width: int = 640
     capture_height: int = 480
     fps: int = 30
+    max_frame_age_s: float = 0.1
     synthetic_fault: str = "none"
     synthetic_fault_after_s: float = 2.0
 
@@ -57,8 +68,12 @@ class RobotBridgeConfig:
     bias_window_s: tau_ext_hat_filtered is averaged this long at rest before the trial and that
         mean subtracted, as the harness zeroes tau_ext at the reset pose (franky-sim reads about
         -9 / +22 N m on joints 2 / 4 at rest; a real FR3 with a payload shows offsets too).
-    max_bias_nm: refuse to start if any joint's bias exceeds this (a wrong payload or a person
-        touching the arm during zeroing).
+        A bias above half the joint's reflex threshold (``torque_thresholds``) is refused: a
+        wrong payload or a person touching the arm during zeroing, and a bias that large would
+        leave the trial less than half the threshold's margin before a reflex.
+    recover: acknowledge an error the robot reports at connection (a reflex left from before)
+        and recover from it; false (the default): refuse, or ask at the terminal, so no error is
+        cleared without an operator having seen it.
     torque_thresholds: the joint reflex (libfranka ``set_collision_behavior``, N m): the harness's
         thresholds, so a trial on the robot stops where a trial in the harness does.
     force_thresholds: the Cartesian reflex (N, N m): harness v2's (franka_ros2's) values.
@@ -66,11 +81,17 @@ class RobotBridgeConfig:
         limiter already smooths alpha, so this only removes the 2 ms steps (4 ms).
     inference_timeout_s: a policy answer later than this is a fault (the low profile); the
         default is the paper's 133 ms inference period.
+    policy_extra_latency_s: a rehearsal setting: the policy worker waits this long before each
+        answer, so a run against franky-sim shows the watchdog and a slow policy's effect on
+        the 500 Hz reference (0: off; never set on a robot with a person beside it).
     frozen_image_steps: identical consecutive camera frames that count as a frozen camera (a real
-        sensor never repeats a frame bit for bit; the harness leaves this check off).
+        sensor never repeats a frame bit for bit; a frame read twice because the loop outran the
+        camera is one repeat, far below this count; the harness leaves this check off).
     release_s: on a stop, the bridge holds the last target and slews to the low profile for this
         long before it ends the motion.
     clock_timeout_s: the robot's clock must advance within this wall time, else the bridge stops.
+    camera_lost_s: no camera frame for this long (robot time) ends the trial (failure cause
+        camera); a single missing frame only sends the gains low (the runtime's missing_image).
     record_dir: where the episode file and the timing report go (``${paths.runs_dir}/deploy``).
     camera: the image source (CameraSourceConfig).
     """
@@ -82,16 +103,18 @@ class RobotBridgeConfig:
     direction: str = "unknown"
     start_tolerance_rad: float = 0.05
     bias_window_s: float = 0.5
-    max_bias_nm: float = 40.0
+    recover: bool = False
     torque_thresholds: list[float] = field(
         default_factory=lambda: list(LIBFRANKA_EXAMPLE_COLLISION_THRESHOLDS))
     force_thresholds: list[float] = field(
         default_factory=lambda: list(FRANKA_ROS2_CARTESIAN_THRESHOLDS))
     gains_time_constant_s: float = 0.004
     inference_timeout_s: float = 0.133
+    policy_extra_latency_s: float = 0.0
     frozen_image_steps: int = 10
     release_s: float = 1.0
     clock_timeout_s: float = 0.1
+    camera_lost_s: float = 1.0
     record_dir: str = "${paths.runs_dir}/deploy"
     camera: CameraSourceConfig = field(default_factory=CameraSourceConfig)
 
@@ -105,13 +128,17 @@ class RobotBridgeConfig:
             fail("torque_thresholds", f"={self.torque_thresholds}: must be 7 positive numbers")
         if len(self.force_thresholds) != 6 or min(self.force_thresholds) <= 0:
             fail("force_thresholds", f"={self.force_thresholds}: must be 6 positive numbers")
-        for key in ("duration_s", "start_tolerance_rad", "bias_window_s", "max_bias_nm",
+        for key in ("duration_s", "start_tolerance_rad", "bias_window_s",
                     "gains_time_constant_s", "inference_timeout_s", "release_s",
-                    "clock_timeout_s"):
+                    "clock_timeout_s", "camera_lost_s"):
             if not getattr(self, key) > 0:
                 fail(key, f"={getattr(self, key)}: must be > 0")
+        if not self.policy_extra_latency_s >= 0:
+            fail("policy_extra_latency_s", f"={self.policy_extra_latency_s}: must be >= 0")
         if self.camera.kind not in CAMERA_KINDS:
             fail("camera.kind", f"={self.camera.kind!r}: must be one of {CAMERA_KINDS}")
+        if not self.camera.max_frame_age_s > 0:
+            fail("camera.max_frame_age_s", f"={self.camera.max_frame_age_s}: must be > 0")
         if self.camera.synthetic_fault not in SYNTHETIC_FAULTS:
             fail("camera.synthetic_fault",
                  f"={self.camera.synthetic_fault!r}: must be one of {SYNTHETIC_FAULTS}")

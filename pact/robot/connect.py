@@ -1,54 +1,99 @@
-"""Connecting to an FR3 through franky, and the one process setting that makes it safe.
+"""Connecting to an FR3 through franky, and the checks made before anything moves.
 
-libfranka's robot-model loader (``franka::RobotModel``: pinocchio parsing the URDF the robot
-serves) reads uninitialised heap memory inside ``franky.Robot(...)``. Measured with
-franky-control 2.0 (libfranka 0.21.2) against franky-sim 1.0: whether that read is a harmless
-zero or a wild pointer (a segfault) depends on what else the process loaded: a bare
-``import franky; franky.Robot(...)`` connects, the same after ``import yaml``, ``cv2``, ``hydra``
-or ``pact`` crashes every time (3 of 3 each). With glibc's ``MALLOC_PERTURB_=255`` every new
-allocation is zero-filled, and all of those connect (and the bridge runs its trials). So
-``pact.deploy`` re-executes itself once with that variable set (``ensure_zeroed_heap``), and
-``connect`` refuses, with this explanation, to open a connection in a process without it.
+``connect`` opens the robot; ``check_model`` compares libfranka's robot model with the robot's
+own forward kinematics; ``check_errors`` refuses a robot that reports an error unless the
+operator acknowledges it (``robot.recover=true`` or a yes at the prompt).
+
+Why the model check: libfranka builds its ``RobotModel`` (pinocchio) from the URDF the robot
+serves, and franky's Coriolis compensation and every pose call run on it. franky-sim 1.0.0
+served a URDF whose links are named ``fr3_link0..8``; libfranka 0.21 looks up ``link8``, gets
+``frames.size()`` for the missing name and reads past the end of its frame vector (undefined
+behaviour: a crash or a silently wrong model, depending on the heap). franky-sim 1.0.1 fixed
+the URDF (the lock holds 1.0.4). A model that disagrees with the robot's reported ``O_T_EE``
+at the measured q is refused, naming where it came from, instead of being worked around.
 """
 
 from __future__ import annotations
 
-import os
 import sys
+from collections.abc import Callable
+
+import numpy as np
 
 try:
     import franky
 except ImportError:  # the optional extra is not installed; connect() says so when used
     franky = None
 
-HEAP_VARIABLE, HEAP_VALUE = "MALLOC_PERTURB_", "255"  # glibc: zero-fill every allocation
+MODEL_TOLERANCE_M = 1e-3  # flange position: the issue's 1 mm
+MODEL_TOLERANCE_RAD = 1e-2  # orientation: 0.6 deg, 1 mm at the 0.1 m flange-to-TCP lever
 
 
 class ConnectError(RuntimeError):
     """The robot could not be reached, or not safely (the message says why)."""
 
 
-def ensure_zeroed_heap(module: str) -> None:
-    """Re-execute ``python -m <module> <same args>`` with MALLOC_PERTURB_=255, once."""
-    if os.environ.get(HEAP_VARIABLE) == HEAP_VALUE:
-        return
-    env = {**os.environ, HEAP_VARIABLE: HEAP_VALUE}
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os.execve(sys.executable, [sys.executable, "-m", module, *sys.argv[1:]], env)
-
-
 def connect(host: str, realtime: str = "enforce"):
     """A franky.Robot for ``host``; ConnectError (naming the host) when that is not possible."""
     if franky is None:
         raise ConnectError("the robot bridge needs franky-control: pip install -e '.[robot]'")
-    if os.environ.get(HEAP_VARIABLE) != HEAP_VALUE:
-        raise ConnectError(f"connecting needs {HEAP_VARIABLE}={HEAP_VALUE} in the environment "
-                           "(libfranka's model loader reads uninitialised memory; see "
-                           "pact/robot/connect.py); python -m pact.deploy sets it itself")
     config = (franky.RealtimeConfig.Enforce if realtime == "enforce"
               else franky.RealtimeConfig.Ignore)
     try:
         return franky.Robot(host, realtime_config=config)
     except franky.Exception as err:
         raise ConnectError(f"robot.host={host}: {type(err).__name__}: {err}") from None
+
+
+def pose_error(model_pose: np.ndarray, reported_pose: np.ndarray) -> tuple[float, float]:
+    """(position error m, rotation angle rad) between two (4, 4) homogeneous poses."""
+    position = float(np.linalg.norm(model_pose[:3, 3] - reported_pose[:3, 3]))
+    relative = model_pose[:3, :3].T @ reported_pose[:3, :3]
+    angle = float(np.arccos(np.clip((np.trace(relative) - 1.0) / 2.0, -1.0, 1.0)))
+    return position, angle
+
+
+def check_model(robot, host: str) -> dict[str, float]:
+    """The end-effector pose of libfranka's model at the measured q against the robot's
+    ``O_T_EE``; ConnectError unless within 1 mm and 0.01 rad. Returns the errors (recorded)."""
+    state = robot.state
+    try:
+        model_pose = robot.model.pose(franky.Frame.EndEffector, np.asarray(state.q),
+                                      state.F_T_EE, state.EE_T_K)
+    except franky.Exception as err:
+        raise ConnectError(f"robot.host={host}: the robot model libfranka built from the URDF "
+                           f"the robot served cannot compute a pose ({type(err).__name__}: "
+                           f"{err})") from None
+    position, angle = pose_error(np.asarray(model_pose.matrix), np.asarray(state.O_T_EE.matrix))
+    if position > MODEL_TOLERANCE_M or angle > MODEL_TOLERANCE_RAD:
+        raise ConnectError(
+            f"robot.host={host}: the robot model libfranka built from the URDF the robot served "
+            f"(GetRobotModel, {len(robot.model_urdf)} characters) puts the end effector "
+            f"{1000 * position:.1f} mm and {angle:.3f} rad from the robot's O_T_EE at the same q "
+            f"(limits {1000 * MODEL_TOLERANCE_M:.0f} mm, {MODEL_TOLERANCE_RAD} rad): a wrong "
+            "model (on franky-sim, use >= 1.0.4); refusing to move")
+    return {"position_error_m": position, "rotation_error_rad": angle}
+
+
+def check_errors(robot, host: str, recover: bool,
+                 ask: Callable[[str], str] | None = None) -> str | None:
+    """Refuse a robot that reports an error unless acknowledged: ``recover`` (robot.recover) or,
+    on a terminal, a yes to ``ask``. Returns the acknowledged error's text (recorded), or None."""
+    if not robot.has_errors:
+        return None
+    state = robot.state
+    errors = f"{state.current_errors} (robot mode {state.robot_mode.name})"
+    if not recover:
+        if ask is None and sys.stdin.isatty():
+            ask = input
+        answer = "" if ask is None else ask(f"robot.host={host} reports {errors}; recover and "
+                                            "go on? [y/N] ")
+        if answer.strip().lower() not in ("y", "yes"):
+            raise ConnectError(f"robot.host={host} reports {errors}: find its cause, then run "
+                               "again with robot.recover=true (or answer yes at the prompt)")
+    try:
+        robot.recover_from_errors()
+    except franky.Exception as err:
+        raise ConnectError(f"robot.host={host}: recovery failed: {type(err).__name__}: "
+                           f"{err}") from None
+    return errors

@@ -4,18 +4,30 @@ The loop calls, per 30 Hz step, ``apply_tick(q_d, K, D)`` 16 or 17 times and the
 here every tick publishes the joint reference and the blended gains to franky's
 ``JointImpedanceTrackingMotion`` (tau = K (q_d - q) - D dq + Coriolis, torque mode, 1 kHz in
 libfranka's thread) and then waits until the robot's clock has advanced one 2 ms tick. So the
-robot's own 1 kHz clock paces the loop, as the physics step does in the harness; when the loop
-falls behind (an inference ran long) the next ticks run without waiting until it has caught up,
-while the robot keeps tracking the last reference.
+robot's own 1 kHz clock paces the loop, as the physics step does in the harness. Nothing on this
+path waits on the policy: its answers are polled (``pact.robot.policy_process``), so a step's
+own work between two ticks is the camera's latest frame, the runtime's bookkeeping and the
+record (``timing_<stamp>.json`` has each tick's lateness against the robot's clock).
 
 What it guards (each with a message naming the value at fault):
-- the start: the arm must be within ``robot.start_tolerance_rad`` of the policy's start pose, and
-  tau_ext's bias at rest (averaged, then subtracted from every reading) within ``max_bias_nm``;
+- connecting: libfranka's robot model must agree with the robot's ``O_T_EE`` (1 mm), and a robot
+  reporting an error is refused unless ``robot.recover=true`` or a yes at the prompt (never
+  recovered silently) (``pact.robot.connect``);
+- the start: tau_ext's bias is averaged over ``robot.bias_window_s`` at rest and refused above
+  half its joint's reflex threshold; then q is read, must be within ``start_tolerance_rad`` of
+  the policy's start pose and is the first command; the motion starts at the gains the gain
+  controller's first tick gives, so the gains never step;
 - every tick: q_d finite and inside the joint limits, K and D finite and >= 0 (a violation is a
-  bug upstream: the motion is stopped and the error raised);
+  bug upstream: the episode stops, the last valid target is held while the gains slew low);
 - the reflex: ``set_collision_behavior`` with the configured thresholds; a reflex or any control
-  exception ends the motion, and the episode ends with ``failure_reason="robot_stopped"``;
-- the clock: if the robot's time does not advance within ``clock_timeout_s`` the episode ends.
+  exception ends the motion and the episode (``failure_reason`` reflex, communication_constraint
+  or robot_error, with libfranka's message);
+- the camera: no frame for ``robot.camera_lost_s`` ends the trial (``camera``); the runtime has
+  already dropped to the low profile at the first missing frame;
+- the clock: if the robot's time does not advance within ``clock_timeout_s`` the episode ends;
+- stops: ``end_reason()`` -> (cause, message) or None (the deployment's: the operator's first
+  Ctrl-C, a dead policy process) ends the trial at the step's end; ``stop_now()`` (a second
+  Ctrl-C) ends it at the next tick and the motion is stopped at once instead of released.
 
 ``dry_run``: no motion is ever started; the state, camera, policy and gains all run and are
 recorded, and ``apply_tick`` only paces.
@@ -34,73 +46,113 @@ from pact.common.errors import PactError
 from pact.robot import connect
 from pact.robot.config import RobotBridgeConfig
 
+FAILURE_CAUSES = ("reflex", "communication_constraint", "robot_error", "camera", "policy",
+                  "operator_stop", "exception")
+
 
 class RobotClockStalled(RuntimeError):
     """The robot's state stopped arriving."""
 
 
+def robot_error_cause(message: str) -> str:
+    """libfranka's error text -> reflex | communication_constraint | robot_error."""
+    if "communication_constraints_violation" in message:
+        return "communication_constraint"
+    if "reflex" in message:
+        return "reflex"
+    return "robot_error"
+
+
 class FrankyRobot:
-    """See the module docstring. ``stop_requested()`` -> True ends the episode (a stop key)."""
+    """See the module docstring."""
 
     def __init__(self, cfg: RobotBridgeConfig, camera, start_q: np.ndarray,
                  joint_lower: np.ndarray, joint_upper: np.ndarray,
                  initial_gains: tuple[np.ndarray, np.ndarray], control_hz: float = 500.0,
-                 obs_hz: float = 30.0, stop_requested: Callable[[], bool] = lambda: False
-                 ) -> None:
+                 obs_hz: float = 30.0,
+                 end_reason: Callable[[], tuple[str, str] | None] = lambda: None,
+                 stop_now: Callable[[], bool] = lambda: False,
+                 ask: Callable[[str], str] | None = None) -> None:
         self.franky, self.cfg, self.camera = connect.franky, cfg, camera
         self.control_hz, self.obs_hz = float(control_hz), float(obs_hz)
         self.start_q = np.asarray(start_q, dtype=float)
         self.joint_lower = np.asarray(joint_lower, dtype=float)
         self.joint_upper = np.asarray(joint_upper, dtype=float)
         self.initial_gains = tuple(np.asarray(g, dtype=float) for g in initial_gains)
-        self.stop_requested = stop_requested
+        self.end_reason, self.stop_now = end_reason, stop_now
         self.tick_ms = 1000.0 / self.control_hz
+        self.motion = None
+        self.timing: dict[str, list] = {"step_robot_ms": [], "tick_late_ms": [],
+                                        "tick_wall_s": [], "tick_robot_ms": [],
+                                        "gains_ticks": []}
+        self.gains_readback: list[np.ndarray] = []
+        self.stopped_reason: str | None = None  # libfranka's / the bridge's words
+        self.cause: str | None = None  # one of FAILURE_CAUSES, None while the trial runs
+        self.checks: dict[str, Any] = {}
+        self.bias = np.zeros(7)
+        self.peak_tau = np.zeros(7)
+        self.step = self.tick = 0
+        self.t0_ms = self.last_time_ms = math.nan
         try:
             self.robot = connect.connect(cfg.host, cfg.realtime)
+            self.checks["model"] = connect.check_model(self.robot, cfg.host)
+            self.checks["recovered_error"] = connect.check_errors(self.robot, cfg.host,
+                                                                  cfg.recover, ask)
         except connect.ConnectError as err:
             raise PactError(str(err)) from None
-        franky = self.franky
         try:
-            self.robot.recover_from_errors()
             self.robot.set_collision_behavior(list(cfg.torque_thresholds),
                                               list(cfg.force_thresholds))
-        except franky.Exception as err:
+        except self.franky.Exception as err:
             raise PactError(f"robot.host={cfg.host}: {type(err).__name__}: {err}") from None
-        self.motion = None
-        self.timing: dict[str, list[float]] = {"step_robot_ms": [], "tick_late_ms": []}
-        self.gains_readback: list[np.ndarray] = []
 
     # ------------------------------------------------------------------ the robot's state
     def _state(self):
         return self.robot.state
 
     def _time_ms(self, state=None) -> float:
-        return float((state or self._state()).time.to_msec())
+        self.last_time_ms = float((state or self._state()).time.to_msec())
+        return self.last_time_ms
 
     def _observe(self) -> tuple[dict, dict]:
         state = self._state()
         tau = np.asarray(state.tau_ext_hat_filtered, dtype=float) - self.bias
+        image = self.camera.read()
+        now = self._time_ms(state)
+        if image is not None:
+            self._last_frame_ms = now
         obs = {"external_torque": tau.astype(np.float32),
                "joint_position": np.asarray(state.q, dtype=np.float32),
-               "joint_velocity": np.asarray(state.dq, dtype=np.float32),
-               "image": self.camera.read()}
-        now = self._time_ms(state)
+               "joint_velocity": np.asarray(state.dq, dtype=np.float32), "image": image}
         self.timing["step_robot_ms"].append(now)
         self.peak_tau = np.maximum(self.peak_tau, np.abs(tau))
         info = {"time": (now - self.t0_ms) / 1000.0, "step": self.step, "phase": -1,
                 "robot_time_ms": now}
         return obs, info
 
-    def _measure_bias(self) -> np.ndarray:
-        readings, start = [], self._time_ms()
+    def _measure_bias(self) -> tuple[np.ndarray, float]:
+        """(mean tau_ext (7,), the largest joint travel in rad) over the bias window."""
+        readings, positions, start = [], [], self._time_ms()
         while self._time_ms() - start < 1000.0 * self.cfg.bias_window_s:
-            readings.append(np.asarray(self._state().tau_ext_hat_filtered, dtype=float))
+            state = self._state()
+            readings.append(np.asarray(state.tau_ext_hat_filtered, dtype=float))
+            positions.append(np.asarray(state.q, dtype=float))
             time.sleep(0.001)
-        return np.mean(readings, axis=0)
+        return np.mean(readings, axis=0), float(np.max(np.ptp(positions, axis=0)))
 
     # ------------------------------------------------------------------ the Robot protocol
     def reset(self, *, seed: int, options: dict[str, Any]) -> tuple[dict, dict]:
-        q = np.asarray(self._state().q, dtype=float)
+        self.bias, travel = self._measure_bias()
+        limit = 0.5 * np.asarray(self.cfg.torque_thresholds, dtype=float)
+        over = np.abs(self.bias) > limit
+        if np.any(over):
+            j = int(np.argmax(np.abs(self.bias) - limit))
+            raise PactError(
+                f"refusing to start: tau_ext bias on joint {j + 1} is {self.bias[j]:+.1f} N m "
+                f"at rest, above half its reflex threshold (robot.torque_thresholds[{j}]="
+                f"{self.cfg.torque_thresholds[j]}); check the payload (set_load) and that nobody "
+                "touches the arm")
+        q = np.asarray(self._state().q, dtype=float)  # after the bias window: the pose now
         offset = np.abs(q - self.start_q)
         if np.max(offset) > self.cfg.start_tolerance_rad:
             j = int(np.argmax(offset))
@@ -108,15 +160,9 @@ class FrankyRobot:
                 f"refusing to start: joint {j + 1} is at {q[j]:+.3f} rad, {offset[j]:.3f} rad "
                 f"from the policy's start pose {self.start_q[j]:+.3f} (robot.start_tolerance_rad"
                 f"={self.cfg.start_tolerance_rad}); move the arm to sim.robot.home_q first")
-        self.bias = self._measure_bias()
-        if np.max(np.abs(self.bias)) > self.cfg.max_bias_nm:
-            j = int(np.argmax(np.abs(self.bias)))
-            raise PactError(f"refusing to start: tau_ext bias on joint {j + 1} is "
-                            f"{self.bias[j]:+.1f} N m at rest (robot.max_bias_nm="
-                            f"{self.cfg.max_bias_nm}); check the payload and that nobody "
-                            "touches the arm")
+        self.checks.update(bias_nm=self.bias.tolist(), bias_window_travel_rad=travel)
         self._commanded = np.clip(q, self.joint_lower, self.joint_upper)
-        self.step, self.tick, self.stopped_reason = 0, 0, None
+        self.step, self.tick, self.stopped_reason, self.cause = 0, 0, None, None
         self.peak_tau = np.zeros(7)
         if not self.cfg.dry_run:
             k, d = self.initial_gains
@@ -126,7 +172,9 @@ class FrankyRobot:
                 gains_time_constant=self.cfg.gains_time_constant_s)
             self.motion.set_reference(self.franky.JointReference(self._commanded))
             self.robot.move(self.motion, asynchronous=True)
+            self.timing["gains_ticks"].append(self.read_gains().tolist())  # before any tick
         self.t0_ms = self._time_ms()
+        self._last_frame_ms = self.t0_ms
         return self._observe()
 
     @property
@@ -138,31 +186,49 @@ class FrankyRobot:
         bad = (not np.all(np.isfinite(q_d)) or np.any(q_d < self.joint_lower)
                or np.any(q_d > self.joint_upper) or not np.all(np.isfinite(k))
                or not np.all(np.isfinite(d)) or np.any(k < 0) or np.any(d < 0))
-        if bad:
-            self.close()
+        if bad:  # the caller releases from the last valid target (self._commanded)
             raise ValueError(f"tick {self.tick}: refusing command q_d={q_d}, K={k}, D={d} "
                              "(non-finite, negative or outside the joint limits)")
+        if self.stop_now():
+            self._end("operator_stop", "a stop signal")
+            if "second stop signal" not in self.stopped_reason:
+                self.stopped_reason += "; a second stop signal: stopped at once"
+            return True
         if self.motion is not None:
             try:
                 self.motion.set_reference(self.franky.JointReference(q_d))
                 self.motion.set_gains(self.franky.JointImpedanceGains(k, d))
             except self.franky.Exception as err:
-                self.stopped_reason = f"{type(err).__name__}: {err}"
+                message = f"{type(err).__name__}: {err}"
+                self._end(robot_error_cause(message), message)
                 return True
         self._commanded = q_d
         self.tick += 1
+        self.timing["tick_wall_s"].append(time.monotonic())
         late = self._wait_for_tick(self.t0_ms + self.tick * self.tick_ms)
         self.timing["tick_late_ms"].append(late)
-        if self.motion is not None and not self.robot.is_in_control:
-            self.stopped_reason = self._motion_error() or "motion ended"
-            return True
+        self.timing["tick_robot_ms"].append(self.last_time_ms)
+        if self.motion is not None:
+            if not self.robot.is_in_control:
+                message = self._motion_error() or "motion ended"
+                self._end(robot_error_cause(message), message)
+                return True
+            self.timing["gains_ticks"].append(self.read_gains().tolist())
         return False
+
+    def _end(self, cause: str, message: str) -> None:
+        if self.cause is None:
+            self.cause, self.stopped_reason = cause, message
 
     def _wait_for_tick(self, due_ms: float) -> float:
         """Sleep until the robot's clock reaches due_ms; returns how late (ms) the tick is."""
         now, last_change, last = self._time_ms(), time.monotonic(), None
         while now < due_ms:
-            time.sleep(0.0002)
+            # Most of the wait in one sleep, then 0.2 ms polls: reading the state is a copy of
+            # libfranka's whole RobotState, and polling it flat out takes the CPU the policy
+            # process needs on a 2-core PC.
+            ahead_ms = due_ms - now
+            time.sleep(max(0.0002, (ahead_ms - 0.4) / 1000.0))
             now = self._time_ms()
             if now != last:
                 last, last_change = now, time.monotonic()
@@ -188,41 +254,58 @@ class FrankyRobot:
             self.gains_readback.append(gains)
         self.step += 1
         obs, info = self._observe()
-        terminated = self.stopped_reason is not None
-        truncated = (self.step >= round(self.cfg.duration_s * self.obs_hz)
-                     or bool(self.stop_requested()))
+        if self.cause is None:
+            lost_ms = info["robot_time_ms"] - self._last_frame_ms
+            if lost_ms > 1000.0 * self.cfg.camera_lost_s:
+                self._end("camera", f"no camera frame for {lost_ms:.0f} ms "
+                                    f"(robot.camera_lost_s={self.cfg.camera_lost_s})")
+            elif (reason := self.end_reason()) is not None:
+                self._end(*reason)
+        terminated = self.cause is not None
+        truncated = self.step >= round(self.cfg.duration_s * self.obs_hz)
         return obs, terminated, truncated, info
 
     def outcome(self) -> dict[str, Any]:
         return {
             "success": None,  # no judge on a robot: the lab scores the trial
-            "failure_reason": "robot_stopped" if self.stopped_reason else None,
+            "failure_reason": self.cause,
             "peak_abs_external_torque": self.peak_tau.tolist(),
-            "duration_s": (self._time_ms() - self.t0_ms) / 1000.0,
+            "duration_s": (self.last_time_ms - self.t0_ms) / 1000.0,  # the robot may be gone
             "steps": int(self.step),
-            "details": {"robot_stopped": self.stopped_reason, "dry_run": self.cfg.dry_run,
-                        "tau_ext_bias": self.bias.tolist(), "host": self.cfg.host},
+            "details": {"stopped": self.stopped_reason, "dry_run": self.cfg.dry_run,
+                        "host": self.cfg.host, **self.checks},
         }
 
     # ------------------------------------------------------------------ ending
     def release(self, gain_controller, seconds: float) -> None:
-        """Hold the last target and slew the gains to the low profile (a stop, a fault)."""
+        """Hold the last valid target and slew the gains to the low profile, then end the
+        motion; a second stop signal or a motion already ended cuts it short."""
         ticks = max(1, int(math.ceil(seconds * self.control_hz)))
-        for _ in range(ticks):
-            gain_controller.fault()
-            k, d = gain_controller.tick()
-            if self.apply_tick(self._commanded, k, d):
-                return
+        try:
+            for _ in range(ticks):
+                if self.motion is None or not self.robot.is_in_control:
+                    break
+                gain_controller.fault()
+                k, d = gain_controller.tick()
+                if self.apply_tick(self._commanded, k, d):
+                    break
+        finally:
+            self.close()
 
     def close(self) -> None:
-        """End the motion cleanly (franky's TorqueStopMotion ramps to a damping-only law)."""
+        """End the motion: franky's TorqueStopMotion (a damping-only ramp) after a release,
+        ``robot.stop()`` at once after a second stop signal."""
         motion, self.motion = self.motion, None
         if motion is None or not self.robot.is_in_control:
             return
         try:
+            if self.stop_now():
+                self.robot.stop()
+                self.robot.join_motion(1.0)
+                return
             self.robot.move(self.franky.TorqueStopMotion(), asynchronous=True)
             if not self.robot.join_motion(2.0):  # still settling: end it now
                 self.robot.stop()
                 self.robot.join_motion(1.0)
         except self.franky.Exception as err:
-            self.stopped_reason = self.stopped_reason or f"{type(err).__name__}: {err}"
+            self._end("robot_error", f"{type(err).__name__}: {err}")

@@ -178,3 +178,26 @@ def test_goals_met_and_missed() -> None:
                    "m10_median_ms/small": False, "control_tick_us": True}
     assert {g["name"]: g["met"] for g in goals({})} == {"m10_median_ms/small": None,
                                                         "control_tick_us": None}
+
+
+@pytest.mark.slow
+def test_bridge_section_times_the_reference_against_franky_sim(tmp_path: Path) -> None:
+    """The bridge section runs the real bridge twice (quiet, beside a training) and reports the
+    tick lateness it read from each trial's timing file, with its goals."""
+    pytest.importorskip("franky_sim")
+    from pact.benchmarks.suite import run
+
+    cfg = compose("preset=smoke", f"paths.output_dir={tmp_path}", "++bench.sections=[bridge]",
+                  "++bench.isolate=false", "++bench.bridge_seconds=3",
+                  "++bench.bridge_trainings=1", "++bench.bridge_settle_s=5")
+    report = json.loads(run(cfg).read_text())
+    bridge = report["sections"]["bridge"]
+    for name in ("quiet", "beside_1_trainings"):
+        trial = bridge[name]
+        assert "error" not in trial, trial
+        assert trial["tick_late_ms"]["max"] >= trial["tick_late_ms"]["p99"] >= 0
+        assert trial["reference_gap_wall_ms"]["median"] > 0
+        assert 0 < trial["robot_clock_per_wall"] < 2
+        assert trial["events"]["inference"] > 0
+    met = {g["name"]: g["met"] for g in report["goals"]}
+    assert isinstance(met["bridge_tick_late_p99_ms/quiet"], bool)

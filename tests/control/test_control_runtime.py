@@ -19,7 +19,8 @@ from pact.control.deviation import weighted_sigma
 from pact.control.ensemble import ensemble_weights
 from pact.control.loop import TickSchedule
 from pact.control.profiles import HIGH_D, HIGH_K, LOW_D, LOW_K, MEDIUM_D, MEDIUM_K
-from pact.control.runtime import FAULT_EVENTS, PolicyRuntime
+from pact.control.runtime import PolicyRuntime
+from pact.control.runtime_records import FAULT_EVENTS
 from pact.control.stiffness import AdaptiveStiffness, FixedGains
 
 LOWER, UPPER = np.full(7, -100.0), np.full(7, 100.0)

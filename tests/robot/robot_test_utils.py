@@ -46,31 +46,48 @@ def require_franky() -> None:
 
 
 @contextmanager
-def sim_server(q0: list[float] | None = None, timeout_s: float = 60.0):
-    """A franky-sim FR3 at 127.0.0.1, started at q0 (default: home), killed afterwards."""
-    command = [sys.executable, "-u", "-m", "pact.robot.sim_server"]
+def sim_server(q0: list[float] | None = None, *hooks: str, timeout_s: float = 60.0):
+    """A franky-sim FR3 at 127.0.0.1, started at q0 (default: home), killed afterwards;
+    ``hooks``: sim_server's test flags (--served-urdf PATH, --start-in-error)."""
+    command = [sys.executable, "-u", "-m", "pact.robot.sim_server", *hooks]
     if q0 is not None:
         command += ["--q0", ",".join(str(v) for v in q0)]
-    server = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True)
-    try:
-        deadline = time.monotonic() + timeout_s
-        line = ""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        server = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE,
+                                  stderr=subprocess.STDOUT, text=True)
+        lines = []
         while time.monotonic() < deadline:
-            line = server.stdout.readline()
-            if line.startswith("ready") or not line and server.poll() is not None:
+            lines.append(server.stdout.readline())
+            if lines[-1].startswith("ready") or not lines[-1] and server.poll() is not None:
                 break
-        assert line.startswith("ready"), f"franky-sim did not start: {line!r}"
+        if lines[-1].startswith("ready"):
+            break
+        server.wait()
+        # the previous test's server may hold the fixed port for a moment after its kill
+        if "Could not find available hostname" not in "".join(lines) or (
+                time.monotonic() > deadline):
+            raise AssertionError(f"franky-sim did not start: {''.join(lines)[-2000:]}")
+        time.sleep(0.5)
+    try:
         yield server
     finally:
         server.kill()
         server.wait()
 
 
+# franky-sim's tau_ext_hat_filtered reads -8.9 / +22.5 N m on joints 2 / 4 at rest (its MuJoCo
+# arm against libfranka's model), over half the default reflex thresholds (18 N m on joint 4), so
+# the bias guard refuses it; franky-sim simulates no reflex, so for it the thresholds only set
+# that guard. test_bias_above_half_the_reflex_threshold_is_refused runs the defaults.
+FRANKY_SIM_THRESHOLDS = "robot.torque_thresholds=[50,50,50,50,50,50,50]"
+
+
 def deploy_command(out: Path, policy: Path, *overrides: str) -> list[str]:
     return [sys.executable, "-m", "pact.deploy", "robot.host=127.0.0.1", "robot.realtime=ignore",
             "robot.camera.kind=synthetic", f"policy={policy}", "preset=smoke", "logger=none",
-            f"paths.output_dir={out}", f"hydra.run.dir={out}/hydra", *overrides]
+            f"paths.output_dir={out}", f"hydra.run.dir={out}/hydra", FRANKY_SIM_THRESHOLDS,
+            *overrides]
 
 
 def run_deploy(out: Path, policy: Path, *overrides: str, timeout_s: float = 120.0

@@ -1,11 +1,23 @@
 """End to end over 127.0.0.1: ``python -m pact.deploy`` drives franky-sim's FR3 with a policy.
 
-Each test starts a franky-sim server, runs the real command with a random tiny policy and the
-synthetic camera, and checks what the issue asks of the bridge: the gains the robot holds follow
-alpha, every target is finite and inside the joint limits, a black or frozen frame and a killed
-policy process send the low profile (and the robot holds), a stop signal ends the trial cleanly,
-the episode loads with the dataset reader, a dry run moves nothing and a start away from the
-policy's start pose is refused.
+Each test starts a franky-sim server (unpatched: its torque motions run on the plain package),
+runs the real command with a random tiny policy and the synthetic camera, and checks one
+behaviour of the bridge as a lab runs it:
+
+- the gains franky holds follow alpha, start where the motion started and never step by more
+  than the slew limiter allows; every target is finite and inside the joint limits;
+- a black, frozen or stalled camera sends the low profile; a camera lost for
+  ``robot.camera_lost_s`` ends the trial (cause camera) with its records;
+- a policy slower than its deadline never holds up the 500 Hz reference: the watchdog sends the
+  low profile and the late answers are still applied;
+- a killed policy process ends the trial (cause policy): the release holds the last target;
+- the first Ctrl-C (to the whole process group, as a terminal sends it) releases to the low
+  profile while the policy worker keeps answering; a second one stops the motion at once;
+- the robot vanishing mid-trial still leaves the episode, result and timing;
+- refusals before anything moves: a wrong robot model, an unacknowledged robot error (and its
+  acknowledgement with robot.recover=true), a bias above half a reflex threshold, a start away
+  from the policy's start pose;
+- a dry run moves nothing.
 """
 
 from __future__ import annotations
@@ -14,10 +26,12 @@ import os
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 from robot_test_utils import (
+    FRANKY_SIM_THRESHOLDS,
     HIGH_ALPHA_CALIBRATION,
     HOME_Q,
     ROOT,
@@ -42,11 +56,12 @@ def tiny_policy(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def profiles():
+    from pact.common import paper
     from pact.control.profiles import HIGH_K, LOW_K
     from pact.robot.config import fr3_joint_limits
 
     lower, upper = fr3_joint_limits()
-    return {"low": LOW_K, "high": HIGH_K,
+    return {"low": LOW_K, "high": HIGH_K, "dalpha": paper.DALPHA_MAX,
             "lower": np.asarray(lower), "upper": np.asarray(upper)}
 
 
@@ -54,7 +69,18 @@ def _blend(alpha: np.ndarray, profiles: dict) -> np.ndarray:
     return alpha[:, None] * profiles["high"] + (1 - alpha[:, None]) * profiles["low"]
 
 
-def _camera_fault_trial(tmp_path, policy, fault: str, after_s: float, duration_s: float):
+def _no_gain_step(timing: dict, profiles: dict) -> np.ndarray:
+    """franky's stiffness at every tick, checked to start at the motion's own gains and never to
+    step by more than one slew step; returns it (ticks + 1, 7)."""
+    ticks = np.asarray(timing["gains_ticks"])
+    assert len(ticks) > 100
+    step = profiles["dalpha"] * (profiles["high"] - profiles["low"])
+    assert np.all(np.abs(np.diff(ticks, axis=0)) <= step + 1e-6)
+    return ticks
+
+
+def _camera_fault_trial(tmp_path, policy, fault: str, after_s: float, duration_s: float,
+                        event: str | None = None):
     """A trial whose synthetic camera turns ``fault`` after ``after_s``: (record, meta, timing),
     checked to have run and counted the fault."""
     with sim_server():
@@ -63,7 +89,7 @@ def _camera_fault_trial(tmp_path, policy, fault: str, after_s: float, duration_s
                           f"robot.camera.synthetic_fault_after_s={after_s}")
     assert done.returncode == 0, done.stderr[-3000:]
     record, meta, timing, _ = outputs(tmp_path)
-    assert timing["result"]["events"][f"{fault}_image"] > 0
+    assert timing["result"]["events"][event or f"{fault}_image"] > 0
     return record, meta, timing
 
 
@@ -71,6 +97,7 @@ def test_black_camera_sends_low_and_gains_follow_alpha(tiny_policy, profiles, tm
     record, meta, timing = _camera_fault_trial(tmp_path, tiny_policy, "black", 3.0, 6)
     steps = len(record["joint_target"])
     assert steps == 180 and meta["length"] == 180  # 6 s at 30 Hz: the bridge ran >= 5 s
+    assert timing["result"]["failure_reason"] is None  # ended by its duration
     targets = record["joint_target"]
     assert np.all(np.isfinite(targets))
     assert np.all(targets >= profiles["lower"] - 1e-6)
@@ -80,10 +107,14 @@ def test_black_camera_sends_low_and_gains_follow_alpha(tiny_policy, profiles, tm
     alpha_next = np.asarray(meta["alpha"], dtype=float)[1:len(readback) + 1]
     span = profiles["high"] - profiles["low"]
     assert np.all(np.abs(readback - _blend(alpha_next, profiles)) <= 0.0051 * span + 1e-6)
+    # The motion started at alpha0's gains (the high profile), so the first tick is no step.
+    ticks = _no_gain_step(timing, profiles)
+    assert np.allclose(ticks[0], profiles["high"])
     # High before the fault (a late answer on a loaded machine may dip it: the maximum), low after
-    # it (slew: 200 ticks = 12 steps).
+    # it (slew: 200 ticks = 12 steps), and low at the end of the release.
     assert np.allclose(record["stiffness"][:90].max(axis=0), profiles["high"])
     assert np.allclose(record["stiffness"][-1], profiles["low"])
+    assert np.allclose(ticks[-1], profiles["low"])
     assert timing["inference"]["median_ms"] == pytest.approx(133.3, abs=2.0)
     assert timing["dispatch"]["median_ms"] == pytest.approx(400.0, abs=2.0)
 
@@ -94,35 +125,162 @@ def test_frozen_camera_sends_low(tiny_policy, profiles, tmp_path):
     assert np.allclose(record["stiffness"][-1], profiles["low"])
 
 
-def test_killed_policy_holds_compliantly_and_stop_signal_ends_cleanly(tiny_policy, profiles,
-                                                                       tmp_path):
+def test_stalled_camera_is_a_missing_image_then_ends_the_trial(tiny_policy, profiles, tmp_path):
+    record, _, timing = _camera_fault_trial(tmp_path, tiny_policy, "stall", 1.5, 10,
+                                            event="missing_image")
+    result = timing["result"]
+    assert result["failure_reason"] == "camera", result
+    # stalled at 1.5 s, lost after robot.camera_lost_s = 1 s more: well before the 10 s
+    assert 2.0 <= len(record["joint_target"]) / 30 < 4.0
+    assert np.allclose(record["stiffness"][-1], profiles["low"])
+    assert np.allclose(np.asarray(timing["gains_ticks"])[-1], profiles["low"])
+
+
+def test_slow_policy_never_holds_up_the_reference(tiny_policy, profiles, tmp_path):
+    # Every answer 0.3 s late, past the 133 ms deadline: a bridge that waited on the policy
+    # would miss 150 ticks at a time.
     with sim_server():
-        bridge = subprocess.Popen(deploy_command(tmp_path, tiny_policy, "robot.duration_s=20"),
-                                  cwd=ROOT, stderr=subprocess.PIPE, text=True)
-        pid = None
-        while pid is None:
-            line = bridge.stderr.readline()
-            assert line or bridge.poll() is None, "pact.deploy ended before the trial started"
-            pid = policy_pid(line)
+        done = run_deploy(tmp_path, tiny_policy, "robot.duration_s=4",
+                          "robot.policy_extra_latency_s=0.3")
+    assert done.returncode == 0, done.stderr[-3000:]
+    record, _, timing, _ = outputs(tmp_path)
+    events = timing["result"]["events"]
+    assert events["inference_late"] > 0  # the watchdog fired ...
+    assert events["result_applied"] >= events["inference"] - 1 > 0  # ... the answers still count
+    assert timing["tick_late_ms"]["max"] < 50.0  # functional: nothing waited 300 ms
+    # From each deadline to its answer (~170 ms, 80 ticks) alpha slews down; the answer lifts it.
+    assert np.min(record["stiffness"][:, 0]) < profiles["high"][0] - 40
+    _no_gain_step(timing, profiles)
+
+
+def _started_trial(out: Path, policy: Path, **popen) -> tuple[subprocess.Popen, int]:
+    """``pact.deploy`` for a 20 s trial, once its trial has started: (process, policy pid)."""
+    bridge = subprocess.Popen(deploy_command(out, policy, "robot.duration_s=20"), cwd=ROOT,
+                              stderr=subprocess.PIPE, text=True, **popen)
+    pid = None
+    while pid is None:
+        line = bridge.stderr.readline()
+        assert line or bridge.poll() is None, "pact.deploy ended before the trial started"
+        pid = policy_pid(line)
+    return bridge, pid
+
+
+def test_killed_policy_ends_the_trial_holding_compliantly(tiny_policy, profiles, tmp_path):
+    with sim_server():
+        bridge, pid = _started_trial(tmp_path, tiny_policy)
         time.sleep(2.5)
-        killed_at = time.monotonic()
         os.kill(pid, signal.SIGKILL)  # the policy process dies mid-trial
-        time.sleep(4.0)
-        bridge.send_signal(signal.SIGTERM)  # the stop key
         _, stderr = bridge.communicate(timeout=60)
     assert bridge.returncode == 0, stderr[-3000:]
-    assert time.monotonic() - killed_at < 30
     record, _, timing, _ = outputs(tmp_path)
-    assert timing["result"]["events"]["inference_error"] > 0
-    assert len(record["joint_target"]) < 20 * 30  # the stop ended the trial early
-    assert np.allclose(record["stiffness"][-1], profiles["low"])
-    # Holding: after the fault the target is the last valid one and the arm stays near it
-    # (franky-sim may run slower than real time on a loaded machine: count steps, not seconds).
-    targets = record["joint_target"]
-    moving = np.flatnonzero(np.any(np.abs(targets - targets[-1]) > 1e-6, axis=1))
-    held_from = int(moving[-1]) + 1 if moving.size else 0
-    assert len(targets) - held_from >= 10, "the target was not held after the kill"
-    assert np.max(np.abs(record["joint_position"][held_from + 5:] - targets[-1])) < 0.03
+    result = timing["result"]
+    assert result["failure_reason"] == "policy" and "code -9" in result["details"]["stopped"]
+    assert len(record["joint_target"]) < 5 * 30  # ended at once, long before its 20 s
+    # The release held the last target while the gains slewed to the low profile.
+    assert _release_ticks(record, timing) == 500
+    assert np.allclose(np.asarray(timing["gains_ticks"])[-1], profiles["low"])
+    _no_gain_step(timing, profiles)
+
+
+def _release_ticks(record: dict, timing: dict) -> int:
+    """Ticks run after the trial's last step: the release (the trial's steps 0..N-1 span
+    round(N * 500 / 30) ticks, pact.control.loop.TickSchedule; gains_ticks has one more row,
+    read before the first tick)."""
+    return len(timing["gains_ticks"]) - 1 - round(len(record["joint_target"]) * 500 / 30)
+
+
+def _interrupted_trial(tmp_path, policy, signals: int) -> tuple[dict, dict, str]:
+    """A 20 s trial sent ``signals`` SIGINTs (0.2 s apart) to its whole process group after
+    2.5 s, as a terminal's Ctrl-C: (record, timing, stderr)."""
+    with sim_server():
+        bridge, _ = _started_trial(tmp_path, policy, start_new_session=True)
+        time.sleep(2.5)
+        for _ in range(signals):
+            os.killpg(bridge.pid, signal.SIGINT)
+            time.sleep(0.2)
+        _, stderr = bridge.communicate(timeout=60)
+    assert bridge.returncode == 0, stderr[-3000:]
+    record, _, timing, _ = outputs(tmp_path)
+    return record, timing, stderr
+
+
+def test_first_ctrl_c_releases_to_low_with_the_policy_still_answering(tiny_policy, profiles,
+                                                                      tmp_path):
+    record, timing, stderr = _interrupted_trial(tmp_path, tiny_policy, 1)
+    result = timing["result"]
+    assert result["failure_reason"] == "operator_stop"
+    assert "inference_error" not in result["events"]  # the worker ignored the Ctrl-C
+    assert len(record["joint_target"]) < 10 * 30
+    ticks = _no_gain_step(timing, profiles)  # released by the slew limiter ...
+    assert np.allclose(ticks[-1], profiles["low"])  # ... all the way to the low profile
+    assert _release_ticks(record, timing) == 500  # robot.release_s = 1 s at 500 Hz
+
+
+def test_second_ctrl_c_stops_at_once(tiny_policy, profiles, tmp_path):
+    record, timing, stderr = _interrupted_trial(tmp_path, tiny_policy, 2)
+    assert "stopping the motion at once" in stderr
+    result = timing["result"]
+    assert result["failure_reason"] == "operator_stop"
+    assert "second stop signal" in result["details"]["stopped"]
+    assert _release_ticks(record, timing) < 250  # not the whole 1 s (500-tick) release
+
+
+def test_robot_vanishing_mid_trial_still_leaves_its_records(tiny_policy, tmp_path):
+    with sim_server() as server:
+        bridge, pid = _started_trial(tmp_path, tiny_policy)
+        time.sleep(2.0)
+        server.kill()  # the robot is gone: no state, no clock
+        _, stderr = bridge.communicate(timeout=60)
+    record, _, timing, _ = outputs(tmp_path)
+    result = timing["result"]
+    assert result["failure_reason"] in ("robot_error", "communication_constraint", "exception")
+    assert 30 <= len(record["joint_target"]) < 10 * 30
+    if result["failure_reason"] == "exception":  # raised again after the records were written
+        assert bridge.returncode == 1 and "RobotClockStalled" in stderr, stderr[-2000:]
+
+
+def _refused(done: subprocess.CompletedProcess, out: Path, *words: str) -> None:
+    assert done.returncode == 1, done.stderr[-3000:]
+    for word in words:
+        assert word in done.stderr, done.stderr[-3000:]
+    assert not (out / "runs" / "deploy").exists() or not list(
+        (out / "runs" / "deploy").glob("*.zip"))
+
+
+def test_wrong_robot_model_is_refused(tiny_policy, tmp_path):
+    import franky_sim
+
+    urdf = (Path(franky_sim.__file__).parent / "assets" / "fr3_clean.urdf").read_text()
+    joint4 = urdf.index('<joint name="joint4"')
+    origin = urdf.index('xyz="0.0825 0 0"', joint4)  # link 3 -> 4 offset, 82.5 mm on the FR3
+    wrong = tmp_path / "wrong.urdf"
+    wrong.write_text(urdf[:origin] + 'xyz="0.0875 0 0"' + urdf[origin + 16:])  # 5 mm off
+    with sim_server(None, "--served-urdf", str(wrong)):
+        done = run_deploy(tmp_path, tiny_policy, "robot.duration_s=2")
+    _refused(done, tmp_path, "robot model libfranka built from the URDF", "refusing to move")
+
+
+def test_robot_error_needs_an_acknowledgement(tiny_policy, tmp_path):
+    with sim_server(None, "--start-in-error"):
+        done = run_deploy(tmp_path / "refused", tiny_policy, "robot.duration_s=1")
+    _refused(done, tmp_path / "refused", 'reports ["joint_reflex"]', "robot.recover=true")
+    with sim_server(None, "--start-in-error") as server:
+        done = run_deploy(tmp_path, tiny_policy, "robot.duration_s=1", "robot.recover=true")
+        server.kill()
+        log = server.stdout.read()
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "error recovered by the client" in log
+    _, _, timing, _ = outputs(tmp_path)
+    assert "joint_reflex" in timing["result"]["details"]["recovered_error"]
+
+
+def test_bias_above_half_the_reflex_threshold_is_refused(tiny_policy, tmp_path):
+    # franky-sim's joint 4 reads +22.5 N m at rest: over half of the default 18 N m threshold
+    with sim_server():
+        done = subprocess.run([a for a in deploy_command(tmp_path, tiny_policy)
+                               if a != FRANKY_SIM_THRESHOLDS], cwd=ROOT, capture_output=True,
+                              text=True, timeout=120)
+    _refused(done, tmp_path, "tau_ext bias on joint 4", "half its reflex threshold")
 
 
 def test_dry_run_moves_nothing(tiny_policy, tmp_path):
@@ -141,7 +299,4 @@ def test_start_away_from_start_pose_is_refused(tiny_policy, tmp_path):
     away[0] += 0.2
     with sim_server(q0=away):
         done = run_deploy(tmp_path, tiny_policy, "robot.duration_s=2")
-    assert done.returncode == 1
-    assert "refusing to start: joint 1" in done.stderr
-    assert not (tmp_path / "runs" / "deploy").exists() or not list(
-        (tmp_path / "runs" / "deploy").glob("episode_*.zip"))
+    _refused(done, tmp_path, "refusing to start: joint 1")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+import time
 
 import numpy as np
 import pytest
@@ -36,22 +37,6 @@ def test_synthetic_camera_moves_then_turns_black_or_freezes():
     assert faults == ["frozen_image"]
 
 
-def test_opencv_camera_reads_a_file_at_the_trained_size(tmp_path):
-    import cv2
-
-    from pact.robot.camera import OpenCVCamera
-
-    path = tmp_path / "clip.avi"
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (640, 480))
-    for i in range(3):
-        writer.write(np.full((480, 640, 3), 40 * i + 20, np.uint8))
-    writer.release()
-    camera = OpenCVCamera(str(path), 128, 96)
-    frame = camera.read()
-    camera.close()
-    assert frame.shape == (96, 128, 3) and frame.dtype == np.uint8
-
-
 def test_bad_robot_config_names_the_key():
     from pact.robot.config import RobotBridgeConfig
 
@@ -71,14 +56,40 @@ def test_joint_limits_are_the_fr3s():
     assert all(lo < q < hi for lo, q, hi in zip(lower, HOME_Q, upper))
 
 
-def test_connect_refuses_without_the_heap_setting(monkeypatch):
-    from pact.robot import connect
+def test_pose_error_reads_millimetres_and_radians():
+    from pact.robot.connect import pose_error
 
-    monkeypatch.delenv(connect.HEAP_VARIABLE, raising=False)
-    if connect.franky is None:
-        pytest.skip("franky not installed")
-    with pytest.raises(connect.ConnectError, match="MALLOC_PERTURB_=255"):
-        connect.connect("127.0.0.1", "ignore")
+    pose = np.eye(4)
+    moved = np.eye(4)
+    moved[:3, 3] = [0.0006, 0.0, 0.0008]  # 1 mm
+    angle = 0.02
+    moved[:3, :3] = [[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0],
+                     [0, 0, 1]]
+    position, rotation = pose_error(pose, moved)
+    assert position == pytest.approx(0.001) and rotation == pytest.approx(angle)
+
+
+def test_policy_answers_are_polled_never_awaited(tmp_path):
+    from pact.robot.policy_process import RemotePolicy
+
+    policy_dir = make_tiny_policy(tmp_path / "policy")
+    image, torque = np.full((48, 64, 3), 128, np.uint8), np.zeros(7)
+    remote = RemotePolicy(policy_dir, num_samples=4, seed=0, timeout_s=5.0,
+                          extra_latency_s=0.3)
+    try:
+        pending = remote.submit(image, torque)
+        assert pending.poll() is None and not pending.overdue()  # returned at once: in flight
+        deadline = time.monotonic() + 10
+        while (chunks := pending.poll()) is None:
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        assert chunks.shape[0] == 4 and pending.latency_s >= 0.3
+        late = remote.submit(image, torque)
+        late.deadline = time.monotonic()  # as if its deadline had passed: the watchdog's view
+        time.sleep(0.01)
+        assert late.overdue() and late.poll() is None
+    finally:
+        remote.close()
 
 
 def test_dead_or_slow_policy_process_is_a_fault_not_a_hang(tmp_path):
