@@ -5,4 +5,6 @@ cd "$(dirname "$0")/.."
 bash jobs/setup.sh
 # PACT_REQUIRE_ROBOT=1: the robot bridge's end-to-end tests fail (not skip) without franky.
 export WANDB_MODE=offline MPLBACKEND=Agg PACT_REQUIRE_ROBOT=1
-.venv/bin/python -m pytest -q "$@"
+# Two workers on the 2-core machines this project runs on; the tests that start franky-sim (one
+# fixed port) share one worker (--dist loadgroup, pytest.mark.xdist_group("franky_sim")).
+.venv/bin/python -m pytest -q -n 2 --dist loadgroup "$@"

@@ -181,6 +181,7 @@ def test_goals_met_and_missed() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("franky_sim")  # its fixed port: tests/robot/robot_test_utils.py
 def test_bridge_section_times_the_reference_against_franky_sim(tmp_path: Path) -> None:
     """The bridge section runs the real bridge twice (quiet, beside a training) and reports the
     tick lateness it read from each trial's timing file, with its goals."""

@@ -16,6 +16,10 @@ from pact.data.manifest import merge_commits, read_manifest
 from pact.data.stats import NormStats
 from pact.experiment.collection import CollectionError, collect, plan_episodes, trial_seed
 
+# A module-scoped fixture: under pytest-xdist its tests share one worker, so it is built
+# once (jobs/test.sh: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("test_data_collect")
+
 
 @pytest.fixture(scope="module")
 def reference_store(tmp_path_factory) -> Path:

@@ -19,6 +19,10 @@ from pact.data.stats import NormStats
 from pact.data.transforms import image_to_chw_float, resize_image
 from pact.experiment.collection import collect
 
+# A module-scoped fixture: under pytest-xdist its tests share one worker, so it is built
+# once (jobs/test.sh: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("test_data_loader")
+
 torch.set_num_threads(1)
 CHUNK = 10  # k + 1
 SIZE = 16  # model input size; the store keeps 32x32

@@ -13,6 +13,10 @@ from pact.data.datamodule import EpisodeDataModule
 from pact.data.sampler import ShuffledStreamSampler
 from pact.experiment.collection import collect
 
+# A module-scoped fixture: under pytest-xdist its tests share one worker, so it is built
+# once (jobs/test.sh: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("test_data_sampler")
+
 torch.set_num_threads(1)
 
 

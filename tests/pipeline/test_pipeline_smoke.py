@@ -17,6 +17,10 @@ from pathlib import Path
 import cv2
 import pytest
 
+# A module-scoped fixture: under pytest-xdist its tests share one worker, so it is built
+# once (jobs/test.sh: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("test_pipeline_smoke")
+
 ROOT = Path(__file__).resolve().parents[2]
 FIGURES = ["latent_variance", "sampled_chunks", "sigma_vs_phase", "calibration",
            *(f"trial_traces_{d}" for d in ("right", "forward", "left", "backward"))]

@@ -14,7 +14,9 @@ import shutil
 import pytest
 from reliability_utils import SMOKE_STORE, run_pact
 
-pytestmark = pytest.mark.slow
+# A module-scoped fixture: under pytest-xdist its tests share one worker, so it is built
+# once (jobs/test.sh: --dist loadgroup)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("test_calibration_modes")]
 SHORT = ["+exp=proposed", "sim.episode_steps=150", "calibrate.num_episodes=2"]
 CLOSED_LOOP_FILE = "calibration_action_deviation_closed_loop.json"  # beside the paper's file
 

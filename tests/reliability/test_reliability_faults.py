@@ -24,6 +24,10 @@ from reliability_utils import FAST_SIM, CheckedEnv, compose, make_tiny_policy, t
 
 from pact.experiment.faults import PROBABILITY_KEYS
 
+# A module-scoped fixture: under pytest-xdist its tests share one worker, so it is built
+# once (jobs/test.sh: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("test_reliability_faults")
+
 torch.set_num_threads(1)
 
 EPISODE_STEPS = 90  # 3 s: the box is not touched before 3 s, so only the loop can end a trial

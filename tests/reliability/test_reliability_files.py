@@ -23,6 +23,10 @@ from pact.data import read_manifest
 from pact.data.episode_file import DatasetError, EpisodeReader
 from pact.model import load_policy
 
+# A module-scoped fixture: under pytest-xdist its tests share one worker, so it is built
+# once (jobs/test.sh: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("test_reliability_files")
+
 torch.set_num_threads(1)
 
 

@@ -17,6 +17,10 @@ from pathlib import Path
 import pytest
 from reliability_utils import FAST_SIM, PYTHON, REPO, SMOKE_STORE, run_pact, subprocess_env
 
+# A module-scoped fixture: under pytest-xdist its tests share one worker, so it is built
+# once (jobs/test.sh: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("test_reliability_resume")
+
 
 def kill_when(verb: str, overrides: list[str], ready: Callable[[], bool],
               timeout: float = 120) -> None:

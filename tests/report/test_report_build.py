@@ -29,6 +29,10 @@ from pact.reporting.figures import DPI  # noqa: E402
 from pact.reporting.inputs import load_results  # noqa: E402
 from pact.reporting.markdown import find_table, parse_tables, render_table  # noqa: E402
 
+# A module-scoped fixture: under pytest-xdist its tests share one worker, so it is built
+# once (jobs/test.sh: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("test_report_build")
+
 torch.set_num_threads(1)
 
 

@@ -76,6 +76,8 @@ def sim_server(q0: list[float] | None = None, *hooks: str, timeout_s: float = 60
         server.wait()
 
 
+FRANKY_SIM_GROUP = "franky_sim"  # the pytest-xdist group of every test that starts a server
+
 # franky-sim's tau_ext_hat_filtered reads -8.9 / +22.5 N m on joints 2 / 4 at rest (its MuJoCo
 # arm against libfranka's model), over half the default reflex thresholds (18 N m on joint 4), so
 # the bias guard refuses it; franky-sim simulates no reflex, so for it the thresholds only set

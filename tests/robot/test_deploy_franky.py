@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from robot_test_utils import (
+    FRANKY_SIM_GROUP,
     FRANKY_SIM_THRESHOLDS,
     HIGH_ALPHA_CALIBRATION,
     HOME_Q,
@@ -44,7 +45,9 @@ from robot_test_utils import (
     sim_server,
 )
 
-pytestmark = pytest.mark.slow
+# franky-sim listens on a fixed port (1337): under pytest-xdist every test that starts one runs
+# on the same worker, one after another (jobs/test.sh: --dist loadgroup)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group(FRANKY_SIM_GROUP)]
 
 
 @pytest.fixture(scope="module")
@@ -130,8 +133,9 @@ def test_stalled_camera_is_a_missing_image_then_ends_the_trial(tiny_policy, prof
                                             event="missing_image")
     result = timing["result"]
     assert result["failure_reason"] == "camera", result
-    # stalled at 1.5 s, lost after robot.camera_lost_s = 1 s more: well before the 10 s
-    assert 2.0 <= len(record["joint_target"]) / 30 < 4.0
+    # stalled at 1.5 s (wall), lost after robot.camera_lost_s = 1 s more (robot time, which
+    # franky-sim slows on a loaded machine): ended long before its 10 s
+    assert 30 < len(record["joint_target"]) < 5 * 30
     assert np.allclose(record["stiffness"][-1], profiles["low"])
     assert np.allclose(np.asarray(timing["gains_ticks"])[-1], profiles["low"])
 

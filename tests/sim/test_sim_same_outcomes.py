@@ -41,6 +41,10 @@ from sim_test_utils import load_configs  # noqa: E402
 
 from pact.experiment.trials import run_scripted_trial  # noqa: E402
 
+# A module-scoped fixture: under pytest-xdist its tests share one worker, so it is built
+# once (jobs/test.sh: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("test_sim_same_outcomes")
+
 GOLDEN = Path(__file__).resolve().parent / "golden" / "scripted_records.npz"
 CASES = [("backward", "low", 1, "expert"), ("right", "high", 4, "expert"),
          ("forward", "high", 3, "wrong"), ("left", "high", 3, "hold")]
