@@ -31,46 +31,34 @@ def _random_policy(model: dict[str, Any], out: Path) -> Path:
     import numpy as np
     import torch
 
-    from pact.data.stats import NormStats
+    from pact.benchmarks.sizes import unit_stats
     from pact.model import PolicyNet, save_policy
     from pact.model.config import ModelConfig
     from pact.robot.sim_server import HOME_Q
 
     torch.manual_seed(0)
     config = ModelConfig.from_dict(model)
-    stats = NormStats(action_mean=np.asarray(HOME_Q)[: config.action_dim],
-                      action_std=np.full(config.action_dim, 0.05),
-                      torque_mean=np.zeros(config.torque_dim),
-                      torque_std=np.full(config.torque_dim, 5.0))
+    # actions 0.05 rad around the start pose: the arm stays where franky-sim starts it
+    stats = unit_stats(config, np.asarray(HOME_Q)[: config.action_dim], action_std=0.05)
     save_policy(PolicyNet(config), stats, out)
     (out / "calibration.json").write_text(json.dumps({"sigma_min": 50.0, "sigma_max": 100.0}))
     return out
 
 
 def _trial(policy: Path, out: Path, preset: str, seconds: float) -> dict[str, Any]:
-    server = subprocess.Popen([sys.executable, "-u", "-m", "pact.robot.sim_server",
-                               "--fifo-priority", str(SIM_FIFO_PRIORITY)],
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    from pact.robot.sim_server import REHEARSAL_THRESHOLDS, serving
+
     try:
-        deadline = time.monotonic() + SERVER_START_S
-        while time.monotonic() < deadline:
-            line = server.stdout.readline()
-            if line.startswith("ready") or (not line and server.poll() is not None):
-                break
-        if not line.startswith("ready"):
-            return {"error": f"franky-sim did not start: {line!r}"}
-        done = subprocess.run(
-            [sys.executable, "-m", "pact.deploy", "robot.host=127.0.0.1",
-             "robot.realtime=ignore", "robot.camera.kind=synthetic", f"policy={policy}",
-             f"preset={preset}", "logger=none", f"paths.output_dir={out}",
-             f"hydra.run.dir={out}/hydra", f"robot.duration_s={seconds}",
-             # franky-sim reads +22.5 N m on joint 4 at rest and simulates no reflex: its
-             # thresholds only gate the bias check (tests/robot/robot_test_utils.py)
-             "robot.torque_thresholds=[50,50,50,50,50,50,50]"],
-            capture_output=True, text=True, timeout=seconds + 300)
-    finally:
-        server.kill()
-        server.wait()
+        with serving("--fifo-priority", str(SIM_FIFO_PRIORITY), timeout_s=SERVER_START_S):
+            done = subprocess.run(
+                [sys.executable, "-m", "pact.deploy", "robot.host=127.0.0.1",
+                 "robot.realtime=ignore", "robot.camera.kind=synthetic", f"policy={policy}",
+                 f"preset={preset}", "logger=none", f"paths.output_dir={out}",
+                 f"hydra.run.dir={out}/hydra", f"robot.duration_s={seconds}",
+                 REHEARSAL_THRESHOLDS],
+                capture_output=True, text=True, timeout=seconds + 300)
+    except RuntimeError as err:  # franky-sim did not start
+        return {"error": str(err)[-500:]}
     if done.returncode != 0:
         return {"error": done.stderr[-500:]}
     (timing_file,) = sorted((out / "runs" / "deploy").glob("timing_*.json"))

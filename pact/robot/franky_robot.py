@@ -249,9 +249,8 @@ class FrankyRobot:
         return None if self.motion is None else np.asarray(self.motion.get_gains().stiffness)
 
     def end_step(self, joint_target: np.ndarray) -> tuple[dict, bool, bool, dict]:
-        gains = self.read_gains()
-        if gains is not None:
-            self.gains_readback.append(gains)
+        if self.motion is not None:  # what franky held at the step's last tick (read there)
+            self.gains_readback.append(np.asarray(self.timing["gains_ticks"][-1]))
         self.step += 1
         obs, info = self._observe()
         if self.cause is None:

@@ -25,10 +25,49 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
 from pathlib import Path
 
 HOME_Q = (0.0, -0.625, 0.0, -2.35, 0.0, 3.296, 0.0)  # sim.sensor_config.RobotConfig.home_q
 JOINT_REFLEX = 6  # libfranka's franka::Errors order: joint_reflex is the seventh flag
+# franky-sim's tau_ext_hat_filtered (its measured joint torque) reads -8.9 / +22.5 N m on joints
+# 2 / 4 at rest, over half the default reflex thresholds (18 N m on joint 4), so the bridge's
+# bias guard refuses it; franky-sim simulates no reflex, so for it the thresholds set only that
+# guard. Rehearsals pass this override (tests/robot, the bench's bridge section).
+REHEARSAL_THRESHOLDS = "robot.torque_thresholds=[50,50,50,50,50,50,50]"
+BUSY_PORT = "Could not find available hostname"  # franky-sim's words for its port in use
+
+
+@contextmanager
+def serving(*flags: str, timeout_s: float = 60.0, cwd: str | None = None):
+    """``python -m pact.robot.sim_server <flags>`` started and ready (its Popen, stdout a text
+    pipe), killed on exit. franky-sim's port is fixed: a server just killed may hold it for a
+    moment, so a start refused for a busy port is retried until ``timeout_s``."""
+    command = [sys.executable, "-u", "-m", "pact.robot.sim_server", *flags]
+    deadline = time.monotonic() + timeout_s
+    while True:
+        server = subprocess.Popen(command, cwd=cwd, stdout=subprocess.PIPE,
+                                  stderr=subprocess.STDOUT, text=True)
+        lines = []
+        while time.monotonic() < deadline:
+            lines.append(server.stdout.readline())
+            if lines[-1].startswith("ready") or not lines[-1] and server.poll() is not None:
+                break
+        if lines and lines[-1].startswith("ready"):
+            break
+        server.kill()
+        server.wait()
+        if BUSY_PORT not in "".join(lines) or time.monotonic() > deadline:
+            raise RuntimeError(f"franky-sim did not start: {''.join(lines)[-2000:]}")
+        time.sleep(0.5)
+    try:
+        yield server
+    finally:
+        server.kill()
+        server.wait()
 
 
 def _serve_urdf(path: Path) -> None:

@@ -12,11 +12,12 @@ import os
 import re
 import subprocess
 import sys
-import time
 from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
+
+from pact.robot.sim_server import REHEARSAL_THRESHOLDS, serving
 
 ROOT = Path(__file__).resolve().parents[2]
 HOME_Q = [0.0, -0.625, 0.0, -2.35, 0.0, 3.296, 0.0]  # sim.robot.home_q
@@ -49,40 +50,14 @@ def require_franky() -> None:
 def sim_server(q0: list[float] | None = None, *hooks: str, timeout_s: float = 60.0):
     """A franky-sim FR3 at 127.0.0.1, started at q0 (default: home), killed afterwards;
     ``hooks``: sim_server's test flags (--served-urdf PATH, --start-in-error)."""
-    command = [sys.executable, "-u", "-m", "pact.robot.sim_server", *hooks]
-    if q0 is not None:
-        command += ["--q0", ",".join(str(v) for v in q0)]
-    deadline = time.monotonic() + timeout_s
-    while True:
-        server = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE,
-                                  stderr=subprocess.STDOUT, text=True)
-        lines = []
-        while time.monotonic() < deadline:
-            lines.append(server.stdout.readline())
-            if lines[-1].startswith("ready") or not lines[-1] and server.poll() is not None:
-                break
-        if lines[-1].startswith("ready"):
-            break
-        server.wait()
-        # the previous test's server may hold the fixed port for a moment after its kill
-        if "Could not find available hostname" not in "".join(lines) or (
-                time.monotonic() > deadline):
-            raise AssertionError(f"franky-sim did not start: {''.join(lines)[-2000:]}")
-        time.sleep(0.5)
-    try:
+    flags = list(hooks) + (["--q0", ",".join(str(v) for v in q0)] if q0 is not None else [])
+    with serving(*flags, timeout_s=timeout_s, cwd=str(ROOT)) as server:
         yield server
-    finally:
-        server.kill()
-        server.wait()
 
 
 FRANKY_SIM_GROUP = "franky_sim"  # the pytest-xdist group of every test that starts a server
-
-# franky-sim's tau_ext_hat_filtered reads -8.9 / +22.5 N m on joints 2 / 4 at rest (its MuJoCo
-# arm against libfranka's model), over half the default reflex thresholds (18 N m on joint 4), so
-# the bias guard refuses it; franky-sim simulates no reflex, so for it the thresholds only set
-# that guard. test_bias_above_half_the_reflex_threshold_is_refused runs the defaults.
-FRANKY_SIM_THRESHOLDS = "robot.torque_thresholds=[50,50,50,50,50,50,50]"
+FRANKY_SIM_THRESHOLDS = REHEARSAL_THRESHOLDS  # its reason: pact.robot.sim_server
+# test_bias_above_half_the_reflex_threshold_is_refused runs the default thresholds.
 
 
 def deploy_command(out: Path, policy: Path, *overrides: str) -> list[str]:
