@@ -27,6 +27,7 @@ from sim.sensor_config import (  # noqa: F401
     ARM_JOINTS,
     FR3_TORQUE_LIMITS,
     FRANKA_ROS2_CARTESIAN_THRESHOLDS,
+    FRANKA_ROS2_JOINT_THRESHOLDS,
     LIBFRANKA_EXAMPLE_CARTESIAN_THRESHOLDS,
     LIBFRANKA_EXAMPLE_COLLISION_THRESHOLDS,
     RENDERERS,
@@ -124,6 +125,11 @@ class ScheduleConfig:
                               "squeeze_start_s < lift_start_s < lift_end_s")
 
 
+SCORINGS = ("first_reach", "at_end")
+UNINTENDED_MOTION = ("early_stop", "excursion")
+TRIAL_ENDS = ("fixed", "plan_end_and_hold")
+
+
 @dataclass
 class TaskConfig:
     """Outcome rules of the transport (sim.task explains each failure reason)."""
@@ -138,13 +144,40 @@ class TaskConfig:
     # true (v2): a drop whose palm-box contact was lost before the pad-box one is
     # `partner_released` (sim/task.py); false (v1): every fall is `drop`
     attribute_drops: Any = False
+    # --- harness v3 (issue 29; each off at its default, sim/task.py explains the rules)
+    # When success is judged. "first_reach" (v1, v2): the box once at the success distance and
+    # no failure after. "at_end" (v3): where the box is when the trial ends (paper: "the object
+    # reached the prespecified displacement"; its rightward failures reached and came back).
+    scoring: str = "first_reach"
+    # What ends a trial for unintended motion. "early_stop" (v1, v2): 10 cm sideways or 5 cm
+    # against the direction. "excursion" (v3): only a clear excursion, the box at another
+    # direction's success distance (paper: "movement in an unintended direction"); otherwise
+    # the partner's physics and the robot's reflexes decide a conflict, judged at the end.
+    unintended_motion: str = "early_stop"
+    # What ends the recording. "fixed" (v1, v2): SimConfig.episode_steps (14 s).
+    # "plan_end_and_hold" (v3): the partner's plan end plus `hold_window_s`, with
+    # SimConfig.episode_steps the backstop (paper: "no time limit was imposed"; a trial ended
+    # once the box had been placed).
+    trial_end: str = "fixed"
+    # s the partner holds the box at its target after its plan, before the trial ends (v3). The
+    # paper's recordings were 14 s with the lead starting at 6.5-8.5 s and lasting 2-4 s, so its
+    # demonstrations held 1.5-5.5 s after the transport; 3 s is that range's middle, and long
+    # enough for the paper's terminal misread (a return started after the transport) to show.
+    hold_window_s: float = 3.0
     schedule: ScheduleConfig = field(default_factory=ScheduleConfig)
 
     def __post_init__(self) -> None:
-        check(self, positive=tuple(f.name for f in dataclasses.fields(self))[:-2])
+        check(self, positive=("lift_height", "success_distance", "success_distance_forward",
+                              "wrong_direction_lateral", "wrong_direction_opposite",
+                              "drop_fraction", "transport_onset_distance", "hold_window_s"))
         if not isinstance(self.attribute_drops, bool):
             raise ConfigError("TaskConfig.attribute_drops",
                               f"={self.attribute_drops!r}: must be true or false")
+        for name, allowed in (("scoring", SCORINGS), ("unintended_motion", UNINTENDED_MOTION),
+                              ("trial_end", TRIAL_ENDS)):
+            if getattr(self, name) not in allowed:
+                raise ConfigError(f"TaskConfig.{name}",
+                                  f"={getattr(self, name)!r}: expected one of {allowed}")
 
     @staticmethod
     def from_config(cfg: Any) -> TaskConfig:

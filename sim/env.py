@@ -21,7 +21,9 @@ errors (tau_ext noise and drift, camera noise; sim/sensing.py), each in its own 
 
 Termination: the torque reflex stops the robot (the loop stops ticking at the tick it tripped);
 drop and wrong_direction end the trial at the step they are detected; the trial is truncated
-after `episode_steps` (420), where success or timeout is decided.
+after `episode_steps` (420) or, on harness v3, `sim.task.hold_window_s` after the partner's plan
+ended (`episode_steps` then a backstop), where success or the other end-of-trial reasons are
+decided (sim.task).
 """
 
 from __future__ import annotations
@@ -108,7 +110,7 @@ class TransportEnv:
         has stopped the robot (the loop then ends the step)."""
         if self.world is None:
             raise RuntimeError("TransportEnv.apply_tick before reset")
-        if self.tracker.done or self.step_index >= self.episode_steps:
+        if self.tracker.done or self.success is not None:
             raise RuntimeError("TransportEnv.apply_tick after the episode ended; call reset")
         self.world.tick(q_desired, K, D)
         self.tick_index += 1
@@ -141,7 +143,7 @@ class TransportEnv:
         if along >= self.task.transport_onset_distance and t >= self.partner.timeline.push_onset:
             self.transport_started = True
         terminated = reason is not None
-        truncated = not terminated and self.step_index >= self.episode_steps
+        truncated = not terminated and self._recording_over(t)
         if terminated:
             self.success, self.failure_reason = False, reason
         elif truncated:
@@ -149,6 +151,15 @@ class TransportEnv:
         self._obs = self._observe()
         self._info = self._make_info()
         return self._obs, terminated, truncated, dict(self._info)
+
+    def _recording_over(self, t: float) -> bool:
+        """The backstop (`episode_steps`) or, under `sim.task.trial_end: plan_end_and_hold`
+        (v3), `hold_window_s` after the partner's plan ended (sim.task)."""
+        if self.step_index >= self.episode_steps:
+            return True
+        if self.task.trial_end == "plan_end_and_hold":
+            return t >= self.partner.timeline.transport_end + self.task.hold_window_s - 1e-9
+        return False
 
     def outcome(self) -> dict:
         """What the trial's result needs from the physics (``pact.common.results.TrialResult``)."""

@@ -21,6 +21,13 @@ All run the same fixed script for the approach and the lift, then differ:
   from where the wrong move ended: a plan that was wrong for a moment, then corrected.
 - `lateness_s` (any kind): the plan acts that long after the lead was detected: a correct but
   late follower, like a policy whose loop trails the partner.
+- `act_not_before_s` (any kind): the plan holds still until this time (s from the trial start;
+  the mechanism gate sets it 1 s or 2 s after the partner's onset, privileged), then acts on
+  the lead it detected: a follower that stays put while the direction is being conveyed.
+- `terminal_misread`: the expert until its transport is over (its travel at the success
+  distance and no lead for `MISREAD_AFTER_S`), then a plan that reads the end as a new start:
+  it drives `misread_return_m` back toward the start (after a rightward transport, backward,
+  +x: the paper's rightward failures) over `MISREAD_DURATION_S`, minimum jerk, without yielding.
 - `follow_measured` (DAgger relabelling, pact.experiment.dagger): the expert labels states another
   agent drives, so its plan is re-anchored to the measured state each step. With d the pad's
   horizontal displacement since the end of the lift (measured, d_z = 0):
@@ -51,7 +58,17 @@ from sim.robot import quaternion_from_rotation
 from sim.sensing import external_wrench
 from sim.task import DIRECTION_VECTORS, DIRECTIONS
 
-CONTROLLERS = ("expert", "hold", "wrong", "wrong_then_correct")
+CONTROLLERS = ("expert", "hold", "wrong", "wrong_then_correct", "terminal_misread")
+# terminal_misread: how long the lead must have been gone after the travel reached the success
+# distance before the plan misreads the end (the transport has visibly stopped: a third of a
+# second of stillness is the paper's phase-3 look), and how long its return takes (a 10-20 cm
+# move at the partner's own transport pace, 0.1-0.2 m/s peak).
+MISREAD_AFTER_S = 0.5
+MISREAD_DURATION_S = 1.5
+# the direction a misread return takes: back toward the start, except after a rightward
+# transport, where the paper's failures turned backward
+MISREAD_DIRECTION = {"forward": "backward", "backward": "forward", "left": "right",
+                     "right": "backward"}
 # follow_measured: how far the relabelling expert's plan may lead the measured pad along the
 # committed direction. Measured on the small store's 48 demonstrations (harness v2): the
 # demonstrator's target led its pad by at most 4.99 cm in transport (median 1.0, p99 3.8).
@@ -78,19 +95,28 @@ class ScriptedController:
 
     def __init__(self, kind: str, robot, sim_cfg: dict, box_position: np.ndarray,
                  lateness_s: float = 0.0, wrong_for_s: float = 0.5,
-                 follow_measured: bool = False) -> None:
+                 follow_measured: bool = False, act_not_before_s: float = 0.0,
+                 misread_return_m: float = 0.15) -> None:
         """lateness_s: extra delay between detecting the lead and acting on it (a late plan).
         wrong_for_s: how long `wrong_then_correct` drives the wrong way before correcting.
-        follow_measured: re-anchor the plan to the measured state (module docstring)."""
+        follow_measured: re-anchor the plan to the measured state (module docstring).
+        act_not_before_s: hold still until this time (s), then act (module docstring).
+        misread_return_m: how far `terminal_misread` drives back (m)."""
         if kind not in CONTROLLERS:
             raise ValueError(f"controller={kind!r}: expected one of {CONTROLLERS}")
-        if lateness_s < 0 or wrong_for_s <= 0:
-            raise ValueError(f"lateness_s={lateness_s} must be >= 0 and wrong_for_s="
-                             f"{wrong_for_s} > 0")
+        if lateness_s < 0 or wrong_for_s <= 0 or misread_return_m <= 0:
+            raise ValueError(f"lateness_s={lateness_s} must be >= 0, wrong_for_s="
+                             f"{wrong_for_s} and misread_return_m={misread_return_m} > 0")
         self.kind = kind
         self.robot = robot
         self.lateness = float(lateness_s)
         self.wrong_for = float(wrong_for_s)
+        self.act_not_before = float(act_not_before_s)
+        self.misread_return = float(misread_return_m)
+        self.success_distance = {d: as_sim_config(sim_cfg).task.success_distance_for(d)
+                                 for d in DIRECTIONS}
+        self._still_since: float | None = None  # terminal_misread: the lead gone since
+        self._misread: tuple[float, np.ndarray] | None = None  # (start time, pad point then)
         self.follow_measured = bool(follow_measured)
         self._pad_at_lift: np.ndarray | None = None  # follow_measured: the pad after the lift
         cfg = as_sim_config(sim_cfg)
@@ -167,7 +193,7 @@ class ScriptedController:
             self._watch_for_lead(t, force)
         if self._detected is not None and self.committed_direction is None:
             direction, detected_at = self._detected
-            if t - detected_at >= self.lateness:  # a late plan acts `lateness` after detecting
+            if t - detected_at >= self.lateness and t >= self.act_not_before:  # late plans
                 self.committed_direction, self.committed_at = direction, t
         carried = self._carried(q)  # (3,) horizontal, zeros unless follow_measured
         if self.committed_direction is None:
@@ -179,10 +205,17 @@ class ScriptedController:
                 return self._pad_target(self.lift_point - self._wrong_travel(since) * u)
             self._corrected_from = -self._wrong_travel(self.wrong_for)
             self.travel = self._corrected_from  # then follow from where the wrong move ended
-        if self.kind in ("expert", "wrong_then_correct"):
+        if self._misread is not None or self._misreads_now(t):
+            start, point = self._misread
+            away = DIRECTION_VECTORS[MISREAD_DIRECTION[self.committed_direction]]
+            back = self.misread_return * minimum_jerk((t - start) / MISREAD_DURATION_S)
+            return self._pad_target(point + back * away)
+        if self.kind in ("expert", "wrong_then_correct", "terminal_misread"):
             lead = float(np.dot(force - self._baseline, u))
             speed = np.clip(self.follow_admittance * (lead - self.follow_deadband), 0.0,
                             self.max_speed)
+            if self.kind == "terminal_misread":
+                self._watch_for_end(t, speed)
             self.travel = self.travel + speed * self.obs_dt
             if self.follow_measured:  # between the pad's travel and one lead ahead of it
                 measured = float(np.dot(carried, u))
@@ -192,6 +225,23 @@ class ScriptedController:
         # wrong: drive the opposite way, without yielding
         self.travel = self._wrong_travel(since)
         return self._pad_target(self.lift_point - self.travel * u)
+
+    def _watch_for_end(self, t: float, speed: float) -> None:
+        """terminal_misread: note since when the transport has stood still at the target."""
+        arrived = self.travel >= self.success_distance[self.committed_direction]
+        if not arrived or speed > 0.0:
+            self._still_since = None
+        elif self._still_since is None:
+            self._still_since = t
+
+    def _misreads_now(self, t: float) -> bool:
+        """terminal_misread: start the return once the transport stood still long enough."""
+        if (self.kind != "terminal_misread" or self._still_since is None
+                or t - self._still_since < MISREAD_AFTER_S):
+            return False
+        u = DIRECTION_VECTORS[self.committed_direction]
+        self._misread = (t, self.lift_point + self.travel * u)
+        return True
 
     def _carried(self, q: np.ndarray) -> np.ndarray:
         """follow_measured: the pad's horizontal displacement (3,) since the first step after

@@ -40,17 +40,17 @@ All per-trial values are drawn by `sample_human_params` from a human model (`Hum
 sim/human_config.py, which explains each range; conf/human/<model>.yaml holds what a model
 changes), seeded per trial.
 
-Partner v2 (conf/human/v2.yaml; each behaviour off at the v1 defaults, sim/partner_plan.py has
-the equations): p_int follows the partner's own time-warped plan in the world frame instead of
-the box (`hand.intended_path: plan`: it waits for a lagging box, never follows it backward, so a
-wrong-way or sideways box stretches K_arm); the lead builds over `lead_ramp_s`; the arm
-co-contracts under sustained conflict (K_eff up to `cocontraction_gain` x K_arm, still capped by
-F_cap); escalation respects the grip floor along +x too and stops once the plan is complete or the
-box reached the success distance (`hand.escalation_limits: grip_floor_and_goal`).
+Partner v2 and v3 (conf/human/v2.yaml, v3.yaml; each behaviour off at the v1 defaults;
+sim/partner_plan.py has the equations): v2's hand follows its own time-warped plan, not the box
+(`hand.intended_path: plan`), its lead builds over `lead_ramp_s`, its arm co-contracts under
+sustained conflict, and its escalation respects the grip floor and stops at the goal
+(`hand.escalation_limits: grip_floor_and_goal`); v3's insists on where it means the box to be,
+in any direction, during and after its plan (`hold_target`); its grip lags `grip_latency_s`.
 """
 
 from __future__ import annotations
 
+import collections
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -68,19 +68,16 @@ from sim.human_params import (  # noqa: F401 - re-exported
 from sim.partner_plan import (
     CoContraction,
     WarpedPlan,
+    clip_norm,
     conflict_stretch,
     limit_intent,
     minimum_jerk,
+    off_target,
 )
+from sim.task import direction_name
 
 __all__ = ["HumanParams", "Partner", "PartnerTimeline", "clip_norm", "minimum_jerk",
            "sample_human_params"]
-
-
-def clip_norm(vector_: np.ndarray, limit: float) -> np.ndarray:
-    """vector scaled down to norm `limit` if longer."""
-    norm = float(np.linalg.norm(vector_))
-    return vector_ if norm <= limit else vector_ * (limit / norm)
 
 
 @dataclass
@@ -126,10 +123,14 @@ class Partner:
         self.lift_height = float(lift_height)
         self.slip_load_ratio = hand.slip_load_ratio
         self.follows_plan = hand.intended_path == "plan"  # v2; "box": v1
-        self.limited_escalation = hand.escalation_limits == "grip_floor_and_goal"  # v2
+        self.limited_escalation = hand.escalation_limits != "none"  # v2, v3: the grip floor
+        self.holds_target = hand.escalation_limits == "hold_target"  # v3
+        self.hold_tolerance = hand.hold_tolerance
+        # v3: the grip answers its load this many ticks late (a delay line of grip targets)
+        self._grip_delay = collections.deque(maxlen=round(hand.grip_latency_s / world.dt) + 1)
         self.stall_slack = hand.stall_slack
-        self.success_distance = (_task_success_distance(world, self.direction)
-                                 if success_distance is None else float(success_distance))
+        self.success_distance = (world.cfg.task.success_distance_for(direction_name(
+            self.direction)) if success_distance is None else float(success_distance))
         self.cocontraction = CoContraction(params.cocontraction_gain,
                                            hand.cocontraction_threshold,
                                            hand.cocontraction_delay_s,
@@ -176,6 +177,7 @@ class Partner:
         self._tremor_amplitude = pr.tremor_std / math.sqrt(1.5)
         self.anchor = np.zeros(3)
         self.escalation = 0.0
+        self.escalation_direction = self.direction.copy()  # unit (3,): where e(t) pushes
         self.squeeze_command = 0.0
         self.last_arm_force = np.zeros(3)
         self.applied_force = np.zeros(3)  # the force the hand exerts on the box, last tick
@@ -201,7 +203,9 @@ class Partner:
                                           physicsClientId=self.client)
         p.resetBaseVelocity(self.hand_id, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
         self.escalation = 0.0
+        self.escalation_direction = self.direction.copy()
         self.squeeze_command = 0.0
+        self._grip_delay.clear()
         self._box_at_onset = None
         self._achieved = 0.0
         self._lagging_for = 0.0
@@ -276,7 +280,9 @@ class Partner:
             lagging = self.plan.waiting(since_onset, achieved, self.stall_slack)
         else:
             lagging = planned - achieved > self.escalation_tolerance
-        if self.limited_escalation and self.goal_reached:
+        if self.holds_target:  # v3: insist on where the box should be, read from where it is
+            lagging = self._off_target(box_position, lagging)
+        elif self.limited_escalation and self.goal_reached:
             lagging = False  # v2: nothing left to insist on
         if lagging:
             self._lagging_for += dt
@@ -286,6 +292,17 @@ class Partner:
             self.escalation = min(self.escalation + rate * dt, self.params.push_cap)
         else:
             self.escalation = max(self.escalation - rate * dt, 0.0)
+
+    def _off_target(self, box_position: np.ndarray, lagging_plan: bool) -> bool:
+        """v3: whether the box is off where the partner means it (sim.partner_plan.off_target);
+        if so the escalation pushes toward that point."""
+        offset = box_position - self._box_at_onset
+        offset[2] = 0.0
+        toward = off_target(offset, self.direction, self.plan, lagging_plan,
+                            self.success_distance, self.hold_tolerance)
+        if toward is not None:
+            self.escalation_direction = toward
+        return toward is not None
 
     @property
     def goal_reached(self) -> bool:
@@ -312,13 +329,14 @@ class Partner:
         squeeze = self.squeeze_ramp(t) * self.squeeze_command
         if squeeze > self.grip_floor:  # never ease the palm below the grip floor by leading
             spring[0] = min(spring[0], squeeze - self.grip_floor)
-        intent = spring + self.escalation * self.direction
+        intent = spring + self.escalation * self.escalation_direction
         if self.limited_escalation:  # v2: insisting never eases the palm below the floor either
             intent = limit_intent(intent, squeeze, self.grip_floor)
         intent = clip_norm(intent, pr.push_cap)
         tangential = math.hypot(intent[1], intent[2])
         coupled = pr.grip_safety_margin * self.slip_load_ratio * tangential
-        grip_target = min(pr.squeeze_max, max(pr.squeeze, coupled))
+        self._grip_delay.append(min(pr.squeeze_max, max(pr.squeeze, coupled)))
+        grip_target = self._grip_delay[0]  # v3: the load as it was grip_latency_s ago
         dt = self.world.dt
         self.squeeze_command += (dt / (self.grip_time_constant + dt)) * (
             grip_target - self.squeeze_command
@@ -380,10 +398,3 @@ class Partner:
         p.resetBasePositionAndOrientation(self.forearm_id, middle.tolist(), quat,
                                           physicsClientId=self.client)
 
-
-def _task_success_distance(world, direction: np.ndarray) -> float:
-    """The success distance (m) `world.cfg.task` sets for the direction u (sim.task)."""
-    from sim.task import DIRECTION_VECTORS
-
-    name = next(d for d, v in DIRECTION_VECTORS.items() if np.allclose(v, direction))
-    return world.cfg.task.success_distance_for(name)

@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 from sim.config_loader import ConfigError, check, floats
 
 INTENDED_PATHS = ("box", "plan")  # v1 | v2: see HandConfig.intended_path
-ESCALATION_LIMITS = ("none", "grip_floor_and_goal")  # v1 | v2: see HandConfig.escalation_limits
+# v1 | v2 | v3: see HandConfig.escalation_limits
+ESCALATION_LIMITS = ("none", "grip_floor_and_goal", "hold_target")
 
 
 @dataclass
@@ -171,7 +172,25 @@ class HandConfig:
     # along +x respects the grip floor like the spring's (backward the partner never lets go on
     # purpose), and it stops once the plan is complete or the box reached the instructed success
     # distance (the partner knows its goal: sim.task's success distance).
+    # "hold_target" (v3): the grip floor as v2, and the partner insists on where it means the box
+    # to be, read from where the box is now: during its plan while the box lags it or drifts off
+    # its line by more than `hold_tolerance`, and after its plan while the box is more than
+    # `hold_tolerance` from the plan's end point; the escalation then pushes toward that point
+    # (any direction, within what a palm can: push-only, friction, pressing harder). A partner
+    # who placed a box holds it there (issue 29: v2's partner stopped at the success distance).
     escalation_limits: str = "none"
+    # m ("hold_target" only): how far the box may sit from where the partner means it before it
+    # insists: 3 cm, the "few cm" of cocontraction_threshold below, above the hand's own
+    # position sense on a held object (about 1-2 cm in the horizontal plane: van Beers, Sittig &
+    # Denier van der Gon, Exp Brain Res 122, 1998, "The precision of proprioceptive position
+    # sense").
+    hold_tolerance: float = 0.03
+    # s between a change of the palm's tangential load and the grip's response. 0 (v1, v2): the
+    # grip follows at once (anticipatory, as for self-generated loads). v3: 0.075 s: the load
+    # here comes from the robot, unpredictable to the partner, and grip responses to unexpected
+    # load changes start 60-90 ms after them (Johansson & Westling, Exp Brain Res 71, 1988;
+    # Cole & Abbs, J Neurophysiol 60, 1988), then rise with grip_time_constant_s.
+    grip_latency_s: float = 0.0
     # m: co-contraction starts when the hand is pushed off its plan beyond its own lead (behind
     # the intended point by more than the lead, or off its line: sim/partner_plan.py) by more
     # than this for longer than cocontraction_delay_s. "A few cm" (issue 14): above what a
@@ -190,11 +209,11 @@ class HandConfig:
     cocontraction_relax_s: float = 0.5
 
     def __post_init__(self) -> None:
-        check(self, vectors={"size": 3}, positive=(
+        check(self, vectors={"size": 3}, non_negative=("grip_latency_s",), positive=(
             "mass", "lateral_friction", "squeeze_ramp_s", "grip_time_constant_s",
             "wrist_stiffness", "wrist_damping", "slip_load_ratio", "escalation_tolerance",
-            "grip_floor", "stall_slack", "cocontraction_threshold", "cocontraction_delay_s",
-            "cocontraction_rise_s", "cocontraction_relax_s"))
+            "grip_floor", "stall_slack", "hold_tolerance", "cocontraction_threshold",
+            "cocontraction_delay_s", "cocontraction_rise_s", "cocontraction_relax_s"))
         for name, allowed in (("intended_path", INTENDED_PATHS),
                               ("escalation_limits", ESCALATION_LIMITS)):
             if getattr(self, name) not in allowed:

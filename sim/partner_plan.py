@@ -25,6 +25,15 @@ and relaxes once the plan is complete (the intended point reached D) or the box 
 instructed success distance, and the arm's pull along +x, escalation included, never eases the
 palm below the grip floor (backward, insisting can only mean easing the press to the floor).
 
+Holding the target ("hold_target", v3): the partner insists on where it means the box to be,
+read from where the box is now (offset: the box's horizontal displacement since the onset):
+
+    during the plan:  off  <=>  |offset off the line| > tol,  or lagging and offset . u < d_s
+                      toward   (progress - offset . u) u - offset off the line
+    after the plan:   off  <=>  |D u - offset| > tol,          toward  D u - offset
+
+and the escalation pushes along toward / |toward| (the grip floor still bounds its pull).
+
 Co-contraction (`HumanV2Distributions.cocontraction_gain` > 1): once the hand is pushed off its
 plan beyond its own lead (behind the intended point by more than L(t), or off its line;
 `conflict_stretch`) by more than `cocontraction_threshold` for longer than
@@ -42,6 +51,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+
+def clip_norm(vector_: np.ndarray, limit: float) -> np.ndarray:
+    """vector scaled down to norm `limit` if longer."""
+    norm = float(np.linalg.norm(vector_))
+    return vector_ if norm <= limit else vector_ * (limit / norm)
 
 
 def minimum_jerk(tau: float) -> float:
@@ -95,6 +110,24 @@ def limit_intent(intent: np.ndarray, squeeze: float, grip_floor: float) -> np.nd
         intent = intent.copy()
         intent[0] = squeeze - grip_floor
     return intent
+
+
+def off_target(offset: np.ndarray, direction: np.ndarray, plan: WarpedPlan, lagging_plan: bool,
+               success_distance: float, tolerance: float) -> np.ndarray | None:
+    """The unit direction (3,) toward where the partner means the box to be, or None while the
+    box is there ("hold_target", module docstring). offset: the box's horizontal displacement
+    since the onset (3,); lagging_plan: the plan's own lagging test; tolerance: m."""
+    along = float(np.dot(offset, direction))
+    off_line = offset - along * direction
+    if plan.complete:
+        error = plan.distance * direction - offset
+        off = float(np.linalg.norm(error)) > tolerance
+    else:
+        error = (plan.progress - along) * direction - off_line
+        off = (float(np.linalg.norm(off_line)) > tolerance
+               or (lagging_plan and along < success_distance))
+    norm = float(np.linalg.norm(error))
+    return error / norm if off and norm > 1e-9 else None
 
 
 def conflict_stretch(deviation: np.ndarray, direction: np.ndarray, lead: float) -> float:

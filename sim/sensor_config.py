@@ -25,6 +25,9 @@ LIBFRANKA_EXAMPLE_CARTESIAN_THRESHOLDS = (20.0, 20.0, 20.0, 25.0, 25.0, 25.0)
 # the upper (reflex) Cartesian thresholds its controllers set, the vendor's values for a robot in
 # contact; the example's 20 N above are both its lower and upper values, for free motion.
 FRANKA_ROS2_CARTESIAN_THRESHOLDS = (40.0, 40.0, 40.0, 35.0, 35.0, 35.0)
+# ... and the upper (reflex) joint torque thresholds of the same request, N m: with the
+# Cartesian ones above, one coherent set from one source (harness v3's reflexes, issue 29)
+FRANKA_ROS2_JOINT_THRESHOLDS = (35.0, 35.0, 32.0, 30.0, 29.0, 27.0, 24.0)
 FR3_TORQUE_LIMITS = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)  # N m: the FR3's joint torque limits
 
 

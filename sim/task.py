@@ -30,18 +30,31 @@ trial.
   it cannot hold alone: `partner_released`. Otherwise (the pad lost it first, or both within the
   same tick, or both still touch a box that sank) it is `drop`, the robot's side: a tie is not
   blamed on the partner.
-- `wrong_direction`: the box moved `wrong_direction_lateral` (0.10 m: half the success distance)
-  perpendicular to the instructed direction, or `wrong_direction_opposite` (0.05 m) against it.
-  The partner's own path stays on the instructed line (its tremor and the robot's compliance move
-  the box by a few cm at most), so 10 cm sideways or 5 cm backward of the instructed direction is
-  a box that went somewhere the partner did not lead it.
-- success: the box reached the success distance along the instructed direction (0.20 m, 0.15 m
-  forward: the paper) and no failure happened until the recording ended. A box that reaches the
-  target and then wanders off sideways is a failure (the paper counted such right-then-backward
-  trials as failures).
-- `timeout`: the recording (420 steps at 30 Hz = 14 s) ended without success and without another
-  failure. The paper had no time limit; the simulation needs an end, and 14 s is the paper's
-  recording length.
+- `wrong_direction`, under `sim.task.unintended_motion`:
+  - "early_stop" (v1, v2): the box moved `wrong_direction_lateral` (0.10 m: half the success
+    distance) perpendicular to the instructed direction, or `wrong_direction_opposite` (0.05 m)
+    against it; the trial ends there.
+  - "excursion" (v3): the trial ends only on a clear excursion, the box at another direction's
+    success distance along that direction. Smaller deviations end nothing: the partner's physics
+    and the robot's reflexes decide what a conflict comes to, and the end judges it (below).
+- success, under `sim.task.scoring`:
+  - "first_reach" (v1, v2): the box reached the success distance along the instructed direction
+    (0.20 m, 0.15 m forward: the paper) and no failure happened until the recording ended.
+  - "at_end" (v3): when the recording ends the box is at or beyond the success distance along
+    the direction and within `wrong_direction_lateral` of its line (the paper's rule read at the
+    trial's end: its rightward failures reached the target and were carried back).
+- `left_target` ("at_end" only): the box reached the target but is not there at the end.
+- `wrong_direction` at the end ("excursion" only): never at the target, and at the end the box
+  is more than `wrong_direction_lateral` off the line or `wrong_direction_opposite` behind its
+  start: it went somewhere the partner did not lead it.
+- `timeout`: the recording ended without success and without another failure: the target was
+  never reached. The recording ends, under `sim.task.trial_end`, after `episode_steps` (420 steps
+  at 30 Hz = 14 s, the paper's recording length: "fixed", v1, v2) or ("plan_end_and_hold", v3)
+  `hold_window_s` after the partner's plan ended, with `episode_steps` a backstop long enough
+  that no expert trial meets it (the paper imposed no time limit).
+
+Measures beside the outcome (all rules): `reached_at_s` (the box first at the success distance)
+and `max_along` (its largest displacement along the direction).
 """
 
 from __future__ import annotations
@@ -64,7 +77,13 @@ DIRECTION_VECTORS: dict[str, np.ndarray] = {
 
 # torque_limit covers both FR3 reflexes, joint and Cartesian (TransportEnv.outcome's details
 # name which tripped when the Cartesian one is configured): either stops the robot the same way.
-FAILURE_REASONS = ("torque_limit", "drop", "partner_released", "wrong_direction", "timeout")
+FAILURE_REASONS = ("torque_limit", "drop", "partner_released", "wrong_direction", "left_target",
+                   "timeout")
+
+def direction_name(vector: np.ndarray) -> str:
+    """The direction whose unit vector `vector` (3,) is."""
+    return next(d for d, v in DIRECTION_VECTORS.items() if np.allclose(v, vector))
+
 
 def direction_vector(direction: str) -> np.ndarray:
     if direction not in DIRECTION_VECTORS:
@@ -113,6 +132,7 @@ class OutcomeTracker:
         self.reached = False
         self.reached_at_s: float | None = None  # when the box first reached the distance
         self.max_along = 0.0
+        self.last_displacement = (0.0, 0.0)  # (along, perpendicular) m at the last update
         self.contact_last_seen: dict[str, float | None] = {"pad": None, "palm": None}  # s
 
     @property
@@ -153,8 +173,14 @@ class OutcomeTracker:
             self.failure_reason = self._drop_reason()
             return self.failure_reason
         along, perpendicular = self.displacement(box_position)
+        self.last_displacement = (along, perpendicular)
         self.max_along = max(self.max_along, along)
-        if perpendicular > task.wrong_direction_lateral or along < -task.wrong_direction_opposite:
+        if task.unintended_motion == "early_stop":
+            if (perpendicular > task.wrong_direction_lateral
+                    or along < -task.wrong_direction_opposite):
+                self.failure_reason = "wrong_direction"
+                return self.failure_reason
+        elif self._excursion(box_position):
             self.failure_reason = "wrong_direction"
             return self.failure_reason
         if along >= self.success_distance:
@@ -162,6 +188,19 @@ class OutcomeTracker:
                 self.reached_at_s = float(t)
             self.reached = True
         return None
+
+    def _excursion(self, box_position: np.ndarray) -> bool:
+        """The box at another direction's success distance along that direction (v3)."""
+        delta = np.asarray(box_position, dtype=float) - self.reference
+        delta[2] = 0.0
+        return any(float(np.dot(delta, vector)) >= self.task.success_distance_for(name)
+                   for name, vector in DIRECTION_VECTORS.items() if name != self.direction)
+
+    def at_target(self) -> bool:
+        """The box now (at the last update) at the success distance and within the band."""
+        along, perpendicular = self.last_displacement
+        return (along >= self.success_distance
+                and perpendicular <= self.task.wrong_direction_lateral)
 
     def _drop_reason(self) -> str:
         """`partner_released` if the palm lost the box strictly before the pad (module doc)."""
@@ -173,12 +212,25 @@ class OutcomeTracker:
         return "drop"
 
     def finish(self) -> tuple[bool, str | None]:
-        """(success, failure_reason) at the end of the recording."""
+        """(success, failure_reason) at the end of the recording (module docstring)."""
         if self.failure_reason is not None:
             return False, self.failure_reason
-        if self.reached:
+        if self.task.scoring == "first_reach":
+            if self.reached:
+                return True, None
+            self.failure_reason = "timeout"
+            return False, self.failure_reason
+        if self.at_target():
             return True, None
-        self.failure_reason = "timeout"
+        along, perpendicular = self.last_displacement
+        if self.reached:
+            self.failure_reason = "left_target"
+        elif self.task.unintended_motion == "excursion" and (
+                perpendicular > self.task.wrong_direction_lateral
+                or along < -self.task.wrong_direction_opposite):
+            self.failure_reason = "wrong_direction"
+        else:
+            self.failure_reason = "timeout"
         return False, self.failure_reason
 
 

@@ -15,7 +15,11 @@ class MechanismConfig:
     Args:
         followers: ``expert`` (correct, on time), ``late_<s>s`` (correct, acting <s> s after the
             lead was detected), ``wrong_<s>s`` (wrong way for <s> s, then corrects), ``hold``,
-            ``wrong``. The issue's gate: expert, late 0.5 s and 1 s, wrong for 0.5 s.
+            ``wrong``, ``hold_<s>s`` (still until <s> s after the partner's onset, then the
+            expert), ``misread_<n>cm`` (the expert, then a terminal misread driving <n> cm
+            back; after a rightward transport, backward). Issue 14's gate (the default):
+            expert, late 0.5 s and 1 s, wrong for 0.5 s; harness v3's (issue 29):
+            expert, misread_10cm, misread_20cm, hold_1s, hold_2s, wrong_1s.
         gains: Table I ``low`` / ``medium`` / ``high``, or ``oracle`` (low from the partner's
             direction onset until the transport starts, high otherwise; privileged).
         trials_per_direction: per condition (the issue asks for at least 8).

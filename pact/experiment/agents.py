@@ -53,7 +53,9 @@ class ScriptedAgent:
     """
 
     def __init__(self, kind: str, env, gain_controller, **plan: float) -> None:
-        """plan: ``lateness_s`` / ``wrong_for_s`` of ``sim.expert.ScriptedController``."""
+        """plan: ``lateness_s`` / ``wrong_for_s`` / ``misread_return_m`` of
+        ``sim.expert.ScriptedController``, or ``still_after_onset_s``: its ``act_not_before_s``
+        that long after the partner's onset (privileged)."""
         from sim.expert import CONTROLLERS
 
         if kind not in CONTROLLERS:
@@ -73,8 +75,12 @@ class ScriptedAgent:
         from sim.expert import ScriptedController
 
         env = self.env
+        plan = dict(self.plan)
+        if "still_after_onset_s" in plan:  # privileged: the partner's onset (the gate's probes)
+            plan["act_not_before_s"] = (env.partner.timeline.push_onset
+                                        + plan.pop("still_after_onset_s"))
         self.controller = ScriptedController(self.kind, env.world.robot, env.sim_cfg,
-                                             env.box_start, **self.plan)
+                                             env.box_start, **plan)
         self.gain_controller.reset()
         self.reads_wrist_ft = self.controller.force_sensor == "wrist_ft"
 

@@ -48,20 +48,27 @@ from pact.common.utils import (
 
 log = logging.getLogger(__name__)
 GAIN_SOURCES = ("low", "medium", "high", "oracle")
-_FOLLOWER = re.compile(r"^(expert|hold|wrong)$|^(late|wrong)_(\d+(?:\.\d+)?)s$")
+_FOLLOWER = re.compile(
+    r"^(expert|hold|wrong)$|^(late|wrong|hold)_(\d+(?:\.\d+)?)s$|^misread_(\d+)cm$")
 
 
 def parse_follower(name: str) -> tuple[str, dict[str, float]]:
-    """'expert' | 'hold' | 'wrong' | 'late_0.5s' | 'wrong_0.5s' -> (controller kind, plan)."""
+    """'expert' | 'hold' | 'wrong' | 'late_0.5s' | 'wrong_0.5s' | 'hold_1s' | 'misread_15cm'
+    -> (controller kind, plan). hold_<s>s: still until <s> s after the partner's onset, then
+    the expert; misread_<n>cm: the expert, then a terminal misread returning <n> cm."""
     match = _FOLLOWER.match(str(name))
     if match is None:
         raise PactError(f"mechanism.followers: {name!r} is not expert, hold, wrong, "
-                        "late_<seconds>s or wrong_<seconds>s")
+                        "late_<seconds>s, wrong_<seconds>s, hold_<seconds>s or misread_<cm>cm")
     if match.group(1):
         return match.group(1), {}
+    if match.group(4):
+        return "terminal_misread", {"misread_return_m": int(match.group(4)) / 100.0}
     seconds = float(match.group(3))
     if match.group(2) == "late":
         return "expert", {"lateness_s": seconds}
+    if match.group(2) == "hold":
+        return "expert", {"still_after_onset_s": seconds}
     return "wrong_then_correct", {"wrong_for_s": seconds}
 
 

@@ -41,10 +41,13 @@ def harness_episode(sim_cfg: dict, human_cfg: dict, spec: TrialSpec,
     Returns (result, what inspect returned).
     """
     import sim.env  # looked up at call time, so a test can substitute a checked env class
+    from pact.reporting.measures import measures_of_env
 
     env = sim.env.TransportEnv(sim_cfg, human_cfg, render=render)
     try:
         result = run_episode(env, make_agent(env), spec, recorder)
+        if isinstance(recorder, EpisodeRecorder) and len(recorder):  # measures (issue 29)
+            result.details["measures"] = measures_of_env(env, recorder.trace_arrays())
         return result, (inspect(env) if inspect is not None else None)
     finally:
         env.close()
@@ -101,12 +104,12 @@ def run_scripted_trial(
 
 def scripted_eval_trial(spec: TrialSpec, settings: dict[str, Any]) -> tuple[TrialResult, dict]:
     """An eval trial of a scripted controller (``+exp=expert policy=expert|hold|wrong``)."""
-    recorder = EpisodeRecorder(frames=True) if settings["save_frames"] else None
+    recorder = EpisodeRecorder(frames=bool(settings["save_frames"]))  # the measures read it
     result, _ = harness_episode(
         settings["sim"], settings["human"], spec,
         lambda env: ScriptedAgent.at_fixed_gains(settings["policy"], env, settings["gains"]),
         recorder, render=settings["save_frames"])
-    return result, (recorder.trace_arrays() if recorder is not None else {})
+    return result, (recorder.trace_arrays() if settings["save_frames"] else {})
 
 
 class RuntimeSampler:

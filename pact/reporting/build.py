@@ -98,16 +98,38 @@ def build_report(cfg: DictConfig) -> Path:
     reproduced, ordering = tables.ordering_statement(summaries)
     paired = tables.paired_statement(runs)
     ordering = f"{ordering}\n\n{paired}" if paired else ordering
+    measures, measures_text = _outcome_measures(runs)
+    ordering = f"{ordering}\n\n{measures_text}" if measures_text else ordering
     provenance = provenance_rows(cfg, runs, manifest is not None)
     text = render_report_markdown(cfg, state, runs, summaries, ordering, calibration, manifest,
                                   phase_sigma, provenance, mechanism)
     report_path = state.out_dir / "report.md"
     atomic_write_text(report_path, text)
-    atomic_write_json(state.out_dir / "report.json", _summary_json(
-        cfg, state, summaries, reproduced, calibration, phase_sigma, provenance))
+    atomic_write_json(state.out_dir / "report.json", {**_summary_json(
+        cfg, state, summaries, reproduced, calibration, phase_sigma, provenance),
+        "measures_by_condition": measures})
     _log(cfg, state, summaries)
     log.info("report: %s", report_path)
     return report_path
+
+
+def _outcome_measures(runs: dict[str, EvalRun]) -> tuple[dict[str, Any], str]:
+    """The outcome measures per condition, paired against Proposed by partner seed
+    (pact.reporting.measure_tests), and their markdown; ({}, "") without measured trials."""
+    from types import SimpleNamespace
+
+    from pact.reporting import comparison, measure_tests
+    from pact.reporting.markdown import render_table
+
+    as_sweep = [SimpleNamespace(name=exp, run=run, overrides={comparison.CONDITION_KEY: exp})
+                for exp, run in runs.items()]
+    tests = comparison.paired_tests(as_sweep, [comparison.CONDITION_KEY], "proposed")
+    measures = measure_tests.condition_measures(as_sweep, tests, comparison.condition_of)
+    if not measures:
+        return {}, ""
+    table = render_table(*measure_tests.measures_table(measures, "proposed"))
+    return measures, ("Outcome measures (pact/reporting/measures.py), per condition; paired "
+                      "with Proposed by partner seed:\n\n" + table)
 
 
 # ---------------------------------------------------------------------------------- inputs

@@ -21,6 +21,11 @@ from pact.reporting.stats import format_interval, wilson_interval
 CONDITION_KEY = "exp"  # the swept key naming the condition (+exp=...)
 
 
+def condition_of(run) -> str:
+    """A sweep run's condition: its ``+exp`` value (the job's name without one)."""
+    return str(run.overrides.get(CONDITION_KEY, run.name))
+
+
 def _group_key(run, swept: list[str]) -> tuple:
     return tuple((k, repr(run.overrides.get(k))) for k in swept if k != CONDITION_KEY)
 
@@ -52,7 +57,7 @@ def pooled_by_condition(runs: list, tests: dict[str, dict[str, Any]]
     """
     pooled: dict[str, dict[str, Any]] = {}
     for run in runs:
-        condition = str(run.overrides.get(CONDITION_KEY, run.name))
+        condition = condition_of(run)
         entry = pooled.setdefault(condition, {"successes": 0, "trials": 0, "runs": 0,
                                               "paired": None})
         entry["successes"] += run.summary.total.successes
@@ -85,7 +90,7 @@ def condition_matrix(runs: list, x_key: str, tests: dict[str, dict[str, Any]],
         text = f"{total.successes}/{total.trials}"
         if run.name in tests:
             text += f" ({paired_text(tests[run.name])})"
-        cells[str(run.overrides.get(CONDITION_KEY, run.name))][str(run.overrides.get(x_key))] = text
+        cells[condition_of(run)][str(run.overrides.get(x_key))] = text
     rows = []
     for condition, by_x in cells.items():
         entry = pooled[condition]

@@ -3,8 +3,9 @@
 The four premises of issue 14, each decided from the measured rows by a stated rule (never
 written in), paired by partner seed across conditions:
 
-1. ``stiff_plan_error_fails_more``: for every late / wrong-then-correct follower, the rate of
-   physical failures (torque_limit, wrong_direction) at high gains exceeds that at low gains by at
+1. ``stiff_plan_error_fails_more``: for every follower with a plan error (late, wrong-then-
+   correct, still after the onset, terminal misread), the rate of physical failures
+   (torque_limit, wrong_direction, left_target) at high gains exceeds that at low gains by at
    least 0.25, exact McNemar p < 0.05.
 2. ``compliance_costs``: the correct follower at low gains pays a cost against high gains; the
    cost is named (the pad's sag while holding the box, its deflection while carrying, the time
@@ -27,7 +28,9 @@ import numpy as np
 from pact.common.results import TrialResult, mcnemar_exact, paired_discordance, summarise
 from pact.reporting.markdown import render_table
 
-PHYSICAL_FAILURES = ("torque_limit", "wrong_direction")
+# left_target (harness v3): the box reached the target and was carried off it (a misread end)
+PHYSICAL_FAILURES = ("torque_limit", "wrong_direction", "left_target")
+PLAN_ERROR_FOLLOWERS = ("late_", "wrong_", "hold_", "misread_")  # follower name prefixes
 COSTS = {"pause_sag_mm": ("pad sag holding the box", 1.0, "mm"),
          "carry_deflection_mm": ("pad deflection carrying", 1.0, "mm"),
          "time_to_target_s": ("time to target", 1.0, "s")}
@@ -64,7 +67,7 @@ def premise_checks(conditions: list[dict], trials: dict[str, list[TrialResult]],
 
     items = []
     for f in followers:
-        if not (f.startswith(("late_", "wrong_")) and {f"{f}@high", f"{f}@low"} <= have):
+        if not (f.startswith(PLAN_ERROR_FOLLOWERS) and {f"{f}@high", f"{f}@low"} <= have):
             continue
         high, low = trials[f"{f}@high"], trials[f"{f}@low"]
         only_high, only_low, n = paired_discordance(high, low, _physical)
@@ -145,7 +148,10 @@ def mechanism_markdown(result: dict[str, Any]) -> str:
            render_table(header, table), "", "## Premises", ""]
     checks = result["checks"]
     for key, check in checks.items():
-        out.append(f"- **{key}**: {'holds' if check['passed'] else 'does NOT hold'}")
+        untested = "items" in check and not check["items"]  # no follower this premise reads
+        verdict = ("not tested (no condition it reads)" if untested
+                   else "holds" if check["passed"] else "does NOT hold")
+        out.append(f"- **{key}**: {verdict}")
         for item in check.get("items", []):
             out.append(f"  - {_describe(item)}")
         for cost, d in check.get("low_minus_high", {}).items():

@@ -21,7 +21,8 @@ from pact.common.errors import PactError
 from pact.common.layout import RESULTS_NAME, SWEEP_JSON_NAME, SWEEP_MD_NAME
 from pact.common.utils import atomic_write_json, atomic_write_text, git_commit
 from pact.config.stages import ReportConfig
-from pact.reporting import comparison, tables
+from pact.reporting import comparison, measure_tests, tables
+from pact.reporting.fig5 import fig5_bands, plot_fig5
 from pact.reporting.figures import plt, save_figure
 from pact.reporting.inputs import EvalRun, load_results
 from pact.reporting.markdown import render_table
@@ -151,6 +152,15 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
                if by_condition else None)
     pooled = comparison.pooled_by_condition(done, tests)
     matrix = comparison.condition_matrix(done, others[0], tests, pooled) if by_condition else None
+    measures = measure_tests.condition_measures(done, tests, comparison.condition_of)
+    for condition, entry in measures.items():  # the paired rate difference beside McNemar's p
+        if condition in pooled and "success_difference" in entry:
+            pooled[condition]["success_difference"] = entry["success_difference"]
+    conditions: dict[str, list] = {reference: []} if reference else {}  # the reference first
+    for r in done:
+        conditions.setdefault(comparison.condition_of(r), []).append(r.run)
+    conditions = {c: runs for c, runs in conditions.items() if runs}
+    fig5 = plot_fig5(fig5_bands(conditions), out_dir / "sweep_fig5.png")
 
     text = [f"# Sweep report: `{sweep_dir}`", "",
             f"{len(done)} of {len(runs)} jobs have results.", ""]
@@ -171,6 +181,9 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
              *([f"Paired tests: each run against the `{reference}` run with the same "
                 f"{', '.join(others) or 'settings'}, trial for trial by partner seed (exact "
                 "McNemar on the discordant pairs).", ""] if tests else []),
+             *(_measures_text(measures, reference) if measures else []),
+             *([f"![Fig. 5 over trials: |tau_ext| at joints 2, 4, 6]({fig5.name})", ""]
+               if fig5 else []),
              f"commit `{git_commit()}`", ""]
     report_path = out_dir / SWEEP_MD_NAME
     atomic_write_text(report_path, "\n".join(text))
@@ -190,11 +203,21 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
                   "config_hash": r.run.data.get("config_hash"), "commit": r.run.data.get("commit")}
                  for r in done],
         "by_condition": pooled,
+        "measures_by_condition": measures,
         "failed": failed,
         "commit": git_commit(),
     })
     _log_sweep(cfg, sweep_dir.name, columns, rows, plot_path)
     return report_path
+
+
+def _measures_text(measures: dict[str, dict[str, Any]], reference: str) -> list[str]:
+    """The outcome measures section (pact.reporting.measure_tests), pooled per condition."""
+    return ["## Outcome measures, pooled per condition", "",
+            "Per trial (pact/reporting/measures.py); paired with the reference run's trial of "
+            "the same partner population and seed. Medians with inter-quartile ranges; the "
+            "paired difference is this condition minus the reference.", "",
+            render_table(*measure_tests.measures_table(measures, reference or "-")), ""]
 
 
 def _sort_values(values: list[Any]) -> list[Any]:

@@ -46,8 +46,19 @@ def test_follower_names_parse_and_bad_ones_are_named():
     assert parse_follower("expert") == ("expert", {})
     assert parse_follower("late_0.5s") == ("expert", {"lateness_s": 0.5})
     assert parse_follower("wrong_1s") == ("wrong_then_correct", {"wrong_for_s": 1.0})
+    assert parse_follower("hold_2s") == ("expert", {"still_after_onset_s": 2.0})
+    assert parse_follower("misread_15cm") == ("terminal_misread", {"misread_return_m": 0.15})
     with pytest.raises(PactError, match="'slow'"):
         parse_follower("slow")
+    with pytest.raises(PactError, match="'misread_1.5cm'"):
+        parse_follower("misread_1.5cm")
+
+
+def test_a_follower_held_after_the_onset_commits_no_earlier_than_it():
+    _, _, held, onset = _episode("expert", still_after_onset_s=2.0)
+    _, _, on_time, _ = _episode("expert")
+    assert on_time.committed_at < onset + 2.0 <= held.committed_at < onset + 2.0 + 0.05
+    assert held.committed_direction == on_time.committed_direction == "left"
 
 
 def test_a_late_follower_commits_lateness_after_the_on_time_one():

@@ -73,14 +73,17 @@ def test_sweep_without_jobs_is_an_error(tmp_path):
 
 
 def _write_comparison_job(sweep: Path, name: str, exp: str, human: str,
-                          successes: list[bool], latency_ms: float = 12.5) -> None:
+                          successes: list[bool], latency_ms: float = 12.5,
+                          resisted: list[float] | None = None) -> None:
     job = sweep / name
     (job / ".hydra").mkdir(parents=True)
     (job / ".hydra" / "overrides.yaml").write_text(f"- +exp={exp}\n- human={human}\n")
     trials = [{"index": i, "direction": "right", "seed": 100_000 + i, "success": ok,
                "failure_reason": None if ok else "torque_limit",
                "peak_abs_external_torque": [1.0 + i] * 7, "duration_s": 14.0, "steps": 420,
-               "details": {"time_to_target_s": 8.0 + i if ok else None}}
+               "details": {"time_to_target_s": 8.0 + i if ok else None,
+                           **({"measures": {"resisted_work_j": resisted[i],
+                                            "time_to_target_s": None}} if resisted else {})}}
               for i, ok in enumerate(successes)]
     (job / f"eval_{exp}").mkdir()
     (job / f"eval_{exp}" / "results.json").write_text(json.dumps({
@@ -123,3 +126,28 @@ def test_sweep_report_pairs_every_condition_with_the_reference_per_population(tm
     assert by_condition["force"]["paired"] == {"only_reference": 6, "only_this": 2, "pairs": 20,
                                                "p": pytest.approx(0.2890625)}
     assert by_condition["proposed_closed_loop"]["paired"] is None
+
+
+def test_sweep_report_pairs_the_outcome_measures_pooled_over_populations(tmp_path):
+    sweep = tmp_path / "multirun" / "claim"
+    base = [0.1 * i for i in range(10)]
+    more = [b + 0.5 + 0.01 * i for i, b in enumerate(base)]  # 0.5-0.59 J more, every pair
+    for exp, human, outcome, resisted in [
+            ("proposed", "v3", [True] * 10, base), ("factr", "v3", [True] * 9 + [False], more),
+            ("proposed", "v3_patient", [True] * 10, base),
+            ("factr", "v3_patient", [True] * 10, more)]:
+        _write_comparison_job(sweep, f"{human}/{exp}", exp, human, outcome, resisted=resisted)
+    cfg = fakes.make_cfg(tmp_path, logger_kind="none", reference="proposed")
+    report = build_sweep_report(cfg, sweep)
+    summary = json.loads((report.parent / "sweep.json").read_text())
+    factr = summary["measures_by_condition"]["factr"]
+    stats = factr["paired"]["resisted_work_j"]
+    assert stats["pairs"] == 20  # both populations, each paired with its own reference
+    assert stats["median_difference"] == pytest.approx(0.545)
+    assert stats["ci95"][0] > 0.5 and stats["wilcoxon_p"] < 1e-3 and stats["rank_biserial"] == 1
+    assert "time_to_target_s" not in factr["paired"]  # None in every trial: not a measure here
+    assert "paired" not in summary["measures_by_condition"]["proposed"]
+    assert summary["by_condition"]["factr"]["success_difference"]["difference"] == -0.05
+    rows = find_table(report.read_text(), "condition", ["measure"])
+    row = next(r for r in rows if r["condition"] == "factr")
+    assert row["vs proposed: median diff"] == "+0.545" and row["d_z"].startswith("+")

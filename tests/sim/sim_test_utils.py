@@ -16,12 +16,30 @@ _CACHE: dict[str, dict] = {}
 
 def load_configs(harness: str = "v1") -> tuple[dict, dict]:
     """(sim_cfg, human_cfg) of a harness over the typed defaults (sim/config.py), as plain dicts
-    with every key, fresh copies: v1 is conf/sim/default.yaml + conf/human/v1.yaml, v2 is
-    conf/sim/v2.yaml + conf/human/v2.yaml."""
+    with every key, fresh copies: v1 is conf/sim/default.yaml + conf/human/v1.yaml, v2 (v3) is
+    conf/sim/v2.yaml + conf/human/v2.yaml (v3.yaml, over v2's)."""
     if harness not in _CACHE:
-        sim_name = {"v1": "default", "v2": "v2"}[harness]
-        sim = yaml.safe_load((ROOT / "conf" / "sim" / f"{sim_name}.yaml").read_text()) or {}
-        human = yaml.safe_load((ROOT / "conf" / "human" / f"{harness}.yaml").read_text()) or {}
+        sim_name = {"v1": "default"}.get(harness, harness)
+        sim, human = _group_file("sim", sim_name), _group_file("human", harness)
         _CACHE[harness] = (dataclasses.asdict(as_sim_config(sim)),
                            dataclasses.asdict(as_human_config(human)))
     return copy.deepcopy(_CACHE[harness][0]), copy.deepcopy(_CACHE[harness][1])
+
+
+def _group_file(group: str, name: str) -> dict:
+    """conf/<group>/<name>.yaml with the options its defaults list names merged under it (the
+    files' own `defaults: [<option>, _self_]`, as Hydra composes them)."""
+    data = yaml.safe_load((ROOT / "conf" / group / f"{name}.yaml").read_text()) or {}
+    merged: dict = {}
+    for entry in data.pop("defaults", []):
+        if entry != "_self_":
+            merged = _merge(merged, _group_file(group, entry))
+    return _merge(merged, data)
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        out[key] = (_merge(out[key], value) if isinstance(value, dict)
+                    and isinstance(out.get(key), dict) else copy.deepcopy(value))
+    return out

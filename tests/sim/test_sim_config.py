@@ -43,7 +43,10 @@ def exact(value) -> str:
 V2_HUMAN_KEYS_OFF = {
     "hand": {"intended_path": "box", "stall_slack": 0.003, "escalation_limits": "none",
              "cocontraction_threshold": 0.03, "cocontraction_delay_s": 0.2,
-             "cocontraction_rise_s": 0.15, "cocontraction_relax_s": 0.5},
+             "cocontraction_rise_s": 0.15, "cocontraction_relax_s": 0.5,
+             # partner v3's (issue 29): hold_tolerance acts only with escalation_limits
+             # hold_target; no grip latency
+             "hold_tolerance": 0.03, "grip_latency_s": 0.0},
     "transport_distance": {"backward": [0.24, 0.30]},
     "distributions_v2": {"lead_ramp_s": [0.0, 0.0], "cocontraction_gain": [1.0, 1.0]},
 }
@@ -79,7 +82,10 @@ ADDED_SIM_KEYS_OFF = {
               "tau_ext_model_error_length_rad": 1.0, "tau_ext_bias_std": [0.0] * 7,
               "tau_ext_bias_time_constant_s": 300.0, "cartesian_reflex_thresholds": None},
     "camera": {"noise_std": 0.0},
-    "task": {"attribute_drops": False},
+    "task": {"attribute_drops": False,
+             # harness v3's rules (issue 29), off: v1 / v2 scoring, early stop, fixed length
+             "scoring": "first_reach", "unintended_motion": "early_stop", "trial_end": "fixed",
+             "hold_window_s": 3.0},
     "expert": {"force_sensor": "tau_ext"},
 }
 
