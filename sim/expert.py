@@ -113,13 +113,12 @@ class ScriptedController:
         self.wrong_for = float(wrong_for_s)
         self.act_not_before = float(act_not_before_s)
         self.misread_return = float(misread_return_m)
-        self.success_distance = {d: as_sim_config(sim_cfg).task.success_distance_for(d)
-                                 for d in DIRECTIONS}
         self._still_since: float | None = None  # terminal_misread: the lead gone since
         self._misread: tuple[float, np.ndarray] | None = None  # (start time, pad point then)
         self.follow_measured = bool(follow_measured)
         self._pad_at_lift: np.ndarray | None = None  # follow_measured: the pad after the lift
         cfg = as_sim_config(sim_cfg)
+        self.success_distance = {d: cfg.task.success_distance_for(d) for d in DIRECTIONS}
         expert = cfg.expert
         self.pre_contact_gap = expert.pre_contact_gap
         self.press_depth = expert.press_depth

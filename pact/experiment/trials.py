@@ -28,6 +28,7 @@ from pact.experiment.agents import (
     ScriptedAgent,
     resolve_gains,
 )
+from pact.reporting.measures import measures_of_env
 
 
 def harness_episode(sim_cfg: dict, human_cfg: dict, spec: TrialSpec,
@@ -41,7 +42,6 @@ def harness_episode(sim_cfg: dict, human_cfg: dict, spec: TrialSpec,
     Returns (result, what inspect returned).
     """
     import sim.env  # looked up at call time, so a test can substitute a checked env class
-    from pact.reporting.measures import measures_of_env
 
     env = sim.env.TransportEnv(sim_cfg, human_cfg, render=render)
     try:

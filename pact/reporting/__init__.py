@@ -4,10 +4,22 @@ Entry points::
 
     build_report(cfg) -> Path            # ${paths.report_dir}/${preset_name}/report.md
     build_sweep_report(cfg, dir) -> Path  # ${paths.report_dir}/sweep_<dir name>/sweep.md
+
+They load on first use (PEP 562), so a module of this package that needs no plotting (the trial
+measures, ``pact.reporting.measures``, which every trial worker imports) does not bring
+matplotlib and the report builders along with it.
 """
 
-from pact.reporting.build import build_report
-from pact.reporting.stats import wilson_interval
-from pact.reporting.sweep import build_sweep_report
+from importlib import import_module
 
-__all__ = ["build_report", "build_sweep_report", "wilson_interval"]
+_ENTRY_POINTS = {"build_report": "pact.reporting.build",
+                 "build_sweep_report": "pact.reporting.sweep",
+                 "wilson_interval": "pact.reporting.stats"}
+
+__all__ = list(_ENTRY_POINTS)
+
+
+def __getattr__(name: str):
+    if name in _ENTRY_POINTS:
+        return getattr(import_module(_ENTRY_POINTS[name]), name)
+    raise AttributeError(f"module 'pact.reporting' has no attribute {name!r}")

@@ -14,6 +14,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -31,7 +32,7 @@ from pact.common.utils import (
     to_container,
 )
 from pact.config.stages import ReportConfig
-from pact.reporting import analysis, figures, tables
+from pact.reporting import analysis, comparison, figures, measure_tests, tables
 from pact.reporting.inputs import (
     CONDITION_LABELS,
     CONDITIONS,
@@ -40,6 +41,7 @@ from pact.reporting.inputs import (
     load_results,
     load_trace,
 )
+from pact.reporting.markdown import render_table
 from pact.reporting.provenance import provenance_rows, report_hash
 from pact.reporting.sections import render_report_markdown
 from pact.reporting.state import ReportState
@@ -116,11 +118,6 @@ def build_report(cfg: DictConfig) -> Path:
 def _outcome_measures(runs: dict[str, EvalRun]) -> tuple[dict[str, Any], str]:
     """The outcome measures per condition, paired against Proposed by partner seed
     (pact.reporting.measure_tests), and their markdown; ({}, "") without measured trials."""
-    from types import SimpleNamespace
-
-    from pact.reporting import comparison, measure_tests
-    from pact.reporting.markdown import render_table
-
     as_sweep = [SimpleNamespace(name=exp, run=run, overrides={comparison.CONDITION_KEY: exp})
                 for exp, run in runs.items()]
     tests = comparison.paired_tests(as_sweep, [comparison.CONDITION_KEY], "proposed")

@@ -14,11 +14,10 @@ from typing import Any
 
 import numpy as np
 
+from pact.common.paper import OBS_HZ  # the recorded rows' rate
 from pact.reporting.figures import plt, save_figure
 from pact.reporting.inputs import load_trace
 from pact.reporting.measures import FIG5_JOINTS, fig5_series
-
-OBS_HZ = 30.0  # the recorded rows' rate (paper)
 
 
 def fig5_bands(runs_by_condition: dict[str, list]) -> dict[str, dict[str, Any]]:

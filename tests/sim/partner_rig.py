@@ -70,7 +70,8 @@ def drive(partner: Partner, world: KinematicWorld, box_offset, t_end: float,
     (+ hand_offset(t)), at its intended height. Returns per-tick arrays."""
     hand_offset = hand_offset or STILL
     face = np.array([world.box_size[0] / 2 + partner.hand_size[0] / 2, 0.0, 0.0])
-    out = {k: [] for k in ("t", "force", "p_int", "escalation", "factor", "press", "progress")}
+    out = {k: [] for k in ("t", "force", "p_int", "escalation", "factor", "press", "progress",
+                           "squeeze")}
     for i in range(int(round(t_end / DT))):
         t = i * DT
         world.box_position = BOX_START + np.asarray(box_offset(t), dtype=float)
@@ -85,6 +86,7 @@ def drive(partner: Partner, world: KinematicWorld, box_offset, t_end: float,
         out["escalation"].append(partner.escalation)
         out["factor"].append(partner.stiffness_factor)
         out["press"].append(squeeze - partner.last_arm_force[0])  # palm's push on the box, N
+        out["squeeze"].append(partner.squeeze_command)  # the grip's command, N
         out["progress"].append(float(np.dot(partner.intended_position(t) - partner.anchor,
                                             partner.direction)))
     return {k: np.asarray(v) for k, v in out.items()}

@@ -20,20 +20,20 @@ def load_configs(harness: str = "v1") -> tuple[dict, dict]:
     conf/sim/v2.yaml + conf/human/v2.yaml (v3.yaml, over v2's)."""
     if harness not in _CACHE:
         sim_name = {"v1": "default"}.get(harness, harness)
-        sim, human = _group_file("sim", sim_name), _group_file("human", harness)
+        sim, human = group_file("sim", sim_name), group_file("human", harness)
         _CACHE[harness] = (dataclasses.asdict(as_sim_config(sim)),
                            dataclasses.asdict(as_human_config(human)))
     return copy.deepcopy(_CACHE[harness][0]), copy.deepcopy(_CACHE[harness][1])
 
 
-def _group_file(group: str, name: str) -> dict:
+def group_file(group: str, name: str) -> dict:
     """conf/<group>/<name>.yaml with the options its defaults list names merged under it (the
     files' own `defaults: [<option>, _self_]`, as Hydra composes them)."""
     data = yaml.safe_load((ROOT / "conf" / group / f"{name}.yaml").read_text()) or {}
     merged: dict = {}
     for entry in data.pop("defaults", []):
         if entry != "_self_":
-            merged = _merge(merged, _group_file(group, entry))
+            merged = _merge(merged, group_file(group, entry))
     return _merge(merged, data)
 
 

@@ -12,7 +12,7 @@ import dataclasses
 import numpy as np
 import pytest
 from partner_rig import ONSET, STILL, drive, make_partner, moving
-from sim_test_utils import load_configs
+from sim_test_utils import group_file, load_configs
 
 from pact.experiment.mechanism import parse_follower, run_condition_trial
 from sim.config import (
@@ -22,10 +22,11 @@ from sim.config import (
     LIBFRANKA_EXAMPLE_COLLISION_THRESHOLDS,
     ConfigError,
     TaskConfig,
+    as_human_config,
 )
 from sim.task import DIRECTION_VECTORS, OutcomeTracker
 
-REST = np.array([0.6, 0.0, 0.525])
+REST = np.array([0.6, 0.0, 0.525])  # the box at rest (the tracker's start)
 
 
 def _tracker(direction: str, harness: str = "v3") -> tuple[OutcomeTracker, TaskConfig]:
@@ -111,31 +112,17 @@ def test_v3_partner_pushes_a_drifting_box_back_to_its_line(world):
 def test_v3_grip_answers_an_unexpected_load_late(world):
     # a sudden sideways pull on the hand: the grip target jumps; v3's grip starts 75 ms later
     side = moving((ONSET, 0.002, [0.0, 0.05, 0.0]))
-    runs = {}
+    rise = {}
     for name in ("v2", "v3"):
         human = _human(name)
         human["hand"]["escalation_limits"] = "grip_floor_and_goal"  # the grip alone differs
-        partner = make_partner(world, "left", human, squeeze_max=45.0)
-        squeeze = []
-        drive_squeeze(partner, world, side, ONSET + 0.3, squeeze)
-        runs[name] = np.asarray(squeeze)
-    t = np.arange(len(runs["v2"])) * 0.002
-    rise = {name: t[np.argmax(s > s[int(ONSET / 0.002) - 1] + 0.5)] for name, s in runs.items()}
+        run = drive(make_partner(world, "left", human, squeeze_max=45.0), world, side,
+                    ONSET + 0.3)
+        t, squeeze = run["t"], run["squeeze"]
+        before = squeeze[np.searchsorted(t, ONSET) - 1]
+        rise[name] = t[np.argmax(squeeze > before + 0.5)]
     assert rise["v2"] - ONSET < 0.02
     assert 0.07 <= rise["v3"] - ONSET <= 0.1
-
-
-def drive_squeeze(partner, world, box_offset, t_end: float, out: list) -> None:
-    """The kinematic rig's drive, keeping the squeeze command of every tick."""
-    face = np.array([world.box_size[0] / 2 + partner.hand_size[0] / 2, 0.0, 0.0])
-    for i in range(int(round(t_end / 0.002))):
-        t = i * 0.002
-        world.box_position = REST + np.asarray(box_offset(t), dtype=float)
-        hand = world.box_position + face
-        hand[2] = partner.intended_position(t)[2]
-        partner._update_escalation(t, 0.002)
-        partner.arm_force(t, hand, np.zeros(3))
-        out.append(partner.squeeze_command)
 
 
 def test_v3_patience_is_a_partner_population_axis():
@@ -190,8 +177,5 @@ def test_v3_trial_ends_a_hold_window_after_the_plan_and_misreads_show():
 
 
 def _human(name: str) -> dict:
-    from sim_test_utils import _group_file
-
-    from sim.config import as_human_config
-
-    return dataclasses.asdict(as_human_config(_group_file("human", name)))
+    """conf/human/<name>.yaml over the typed defaults, as a plain dict."""
+    return dataclasses.asdict(as_human_config(group_file("human", name)))
