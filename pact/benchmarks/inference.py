@@ -24,7 +24,7 @@ from pact.common import paper
 from pact.control.deviation import weighted_sigma
 
 
-def _observation(camera: tuple[int, int], seed: int = 0
+def random_observation(camera: tuple[int, int], seed: int = 0
                  ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     """A camera-sized random frame (H, W, 3) uint8, a torque (7,) N m and the extra inputs:
     joint positions (7,) rad and a torque change (7,) N m, read only by a policy with
@@ -44,7 +44,7 @@ def _time_device(model: dict[str, Any], camera: tuple[int, int], device: str, re
     sync = torch.cuda.synchronize if device.startswith("cuda") else None
     stochastic = random_policy(model_config(model, "cvae"), device=device)
     deterministic = random_policy(model_config(model, "deterministic"), device=device)
-    image, torque, extra = _observation(camera)
+    image, torque, extra = random_observation(camera)
     generator = torch.Generator().manual_seed(0)
 
     def batched() -> None:
@@ -131,7 +131,7 @@ def bench_inference(model: dict[str, Any], camera: tuple[int, int], repeats: int
                                               num_samples, ensemble_members)
     if thread_sweep:
         policy = random_policy(config)
-        image, torque, extra = _observation(camera)
+        image, torque, extra = random_observation(camera)
         sweep = {}
         for count in thread_sweep:
             set_threads(count)

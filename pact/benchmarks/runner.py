@@ -100,6 +100,17 @@ def plan_jobs(cfg: DictConfig, settings: BenchSettings, specs: dict[str, dict[st
                     model=spec["model"], camera=spec["camera"], repeats=repeats, warmup=warmup,
                     num_samples=num_samples, threads=settings.threads, thread_sweep=sweep,
                     ensemble_members=int(cfg.ensemble.members))))
+        elif section == "speed":
+            for size, spec in specs.items():
+                repeats, warmup = settings.repeats_for(size)
+                jobs.append(Job(f"speed/{size}", "speed:bench_speed_size", dict(
+                    model=spec["model"], camera=spec["camera"], repeats=repeats, warmup=warmup,
+                    num_samples=num_samples)))
+            if cfg.bench.get("speed_policy"):
+                jobs.append(Job("speed/trained", "speed:bench_speed_size", dict(
+                    model=model, camera=(int(cfg.sim.camera.height), int(cfg.sim.camera.width)),
+                    repeats=settings.repeats, warmup=settings.warmup, num_samples=num_samples,
+                    policy_dir=str(cfg.bench.speed_policy))))
         elif section == "control":
             jobs.append(Job("control", "control:bench_control", dict(
                 controller_cfg=controller, repeats=settings.repeats, warmup=settings.warmup,

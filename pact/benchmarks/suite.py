@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import datetime
 import logging
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -66,13 +67,19 @@ def assemble(cfg: DictConfig, settings, specs: dict[str, Any],
     }
 
 
+def _command_line() -> str:
+    """The command as typed, minus bench.readme (what regenerates the figures)."""
+    arguments = [a for a in sys.argv[1:] if not a.startswith("bench.readme=")]
+    return " ".join(["python -m pact.bench", *arguments])
+
+
 def run(cfg: DictConfig) -> Path:
     from pact.benchmarks.runner import BenchSettings, plan_jobs, run_jobs
     from pact.benchmarks.sizes import size_specs
-    from pact.benchmarks.table import print_table
+    from pact.benchmarks.table import print_table, write_readme_block
 
     settings = BenchSettings.from_config(cfg)
-    sized = {"inference", "training"} & set(settings.sections)
+    sized = {"inference", "speed", "training"} & set(settings.sections)
     specs = size_specs(cfg, settings.sizes) if sized else {}
     jobs = plan_jobs(cfg, settings, specs)
     results = run_jobs(jobs, settings)
@@ -81,6 +88,9 @@ def run(cfg: DictConfig) -> Path:
     atomic_write_json(out_path, report)
     print_table(report)
     print(f"bench: {out_path}")
+    if cfg.bench.get("readme"):
+        write_readme_block(str(cfg.bench.readme), report, _command_line())
+        print(f"bench: tables written into {cfg.bench.readme}")
     failed = {k: v["error"] for k, v in results.items() if "error" in v}
     if failed:
         for key, result in results.items():

@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
+
+from pact.common.errors import PactError
+from pact.common.utils import atomic_write_text
 
 # The issue's budgets: one inference every 133 ms sampling M = 10, one control tick every 2 ms.
 BATCHED_RATIO_GOAL = 0.25  # batched M = 10 / ten sequential single-sample calls
-SMALL_M10_GOAL_MS = 30.0  # small-size batched M = 10 median on this CPU
+# Issue 31: the small preset's M = 10 median (one thread, float32),
+# the paper size's p90 inside the 133 ms inference period (an AVX-512 machine), and on any
+# machine within 1.5x of its own matmul peak.
+SMALL_M10_GOAL_MS = 20.0
+PAPER_M10_P90_GOAL_MS = 133.0
+ROOFLINE_RATIO_GOAL = 1.5
 CONTROL_TICK_GOAL_US = 20.0  # 1 % of the 2 ms period
 # The bridge's 500 Hz reference against franky-sim (issue 30): lateness against the robot's clock
 BRIDGE_TICK_P99_GOAL_MS = 2.0
@@ -28,10 +37,20 @@ def goals(sections: dict[str, Any]) -> list[dict[str, Any]]:
         out.append(_goal(f"batched_over_sequential/{size}",
                          cpu["batched_over_sequential"] if cpu else None, BATCHED_RATIO_GOAL,
                          "ratio", f"inference.{size}.devices.cpu"))
-    small = inference.get(GOAL_SIZE, {})
-    cpu = small.get("devices", {}).get("cpu") if "error" not in small else None
-    out.append(_goal(f"m10_median_ms/{GOAL_SIZE}", cpu["batched"]["median"] if cpu else None,
-                     SMALL_M10_GOAL_MS, "ms", f"inference.{GOAL_SIZE}.devices.cpu.batched"))
+    speed = {size: result for size, result in sections.get("speed", {}).items()
+             if "error" not in result}
+    small = speed.get(GOAL_SIZE)
+    out.append(_goal(f"m10_median_ms/{GOAL_SIZE}",
+                     small["float32"]["median"] if small else None, SMALL_M10_GOAL_MS,
+                     "ms", f"speed.{GOAL_SIZE}.float32"))
+    paper = speed.get("paper")
+    fastest = fastest_within_tolerance(paper) if paper else None
+    out.append(_goal("m10_p90_ms/paper", fastest[1]["p90"] if fastest else None,
+                     PAPER_M10_P90_GOAL_MS, "ms",
+                     f"speed.paper.{fastest[0]}" if fastest else "speed.paper"))
+    out.append(_goal("m10_roofline_ratio/paper",
+                     paper["roofline"]["roofline_ratio"] if paper else None,
+                     ROOFLINE_RATIO_GOAL, "ratio", "speed.paper.roofline"))
     control = sections.get("control")
     value = control.get("worst_median_us") if control and "error" not in control else None
     out.append(_goal("control_tick_us", value, CONTROL_TICK_GOAL_US, "us",
@@ -43,6 +62,36 @@ def goals(sections: dict[str, Any]) -> list[dict[str, Any]]:
         out.append(_goal(f"bridge_tick_late_max_ms/{name}", late.get("max"),
                          BRIDGE_TICK_MAX_GOAL_MS, "ms", f"bridge.{name}.tick_late_ms"))
     return out
+
+
+def fastest_within_tolerance(speed: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """(where, timing) of the fastest M = 10 pass within tolerance of float32 (float32 itself
+    counts)."""
+    options = [("float32", speed["float32"])]
+    options += [(f"candidates.{name}", c) for name, c in speed["candidates"].items()
+                if c["within_tolerance"]]
+    return min(options, key=lambda option: option[1]["p90"])
+
+
+def speed_rows(speed: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
+    """The speed section's rows, each beside its float32 baseline."""
+    rows: list[tuple[str, str, str, str, str]] = []
+    for size, result in speed.items():
+        if "error" in result:
+            rows.append(("speed", f"{size}: FAILED", result["error"][:60], "", ""))
+            continue
+        roof = result["roofline"]
+        rows.append(("speed", f"{size} M=10 float32 ({result['multiply_adds_g']:.3g} G "
+                     "multiply-adds)", *_stat(result["float32"])))
+        rows.append(("speed", f"{size} achieved / float32 matmul peak",
+                     f"{roof['achieved_gmacs_per_s']:.3g} / "
+                     f"{roof['peak_gmacs_per_s']['float32']:.3g}",
+                     f"x{roof['roofline_ratio']:.2f}", "GMAC/s"))
+        for name, c in result["candidates"].items():
+            rows.append(("speed", f"{size} {name} (max |dq| {c['max_abs_dq_rad']:.1e} rad, "
+                         f"sigma {c['sigma_rel_error']:.1%})"
+                         f"{'' if c['within_tolerance'] else ' OUT OF TOLERANCE'}", *_stat(c)))
+    return rows
 
 
 def _bridge_trials(sections: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
@@ -87,6 +136,7 @@ def table_rows(report: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
         for threads, figures in result.get("thread_sweep_batched", {}).items():
             rows.append(("inference", f"{size} cpu M={result['num_samples']} batched, "
                          f"{threads} threads", *_stat(figures)))
+    rows += speed_rows(sections.get("speed", {}))
     control = sections.get("control")
     if control and "error" not in control:
         for name, figures in control["cases"].items():
@@ -118,6 +168,10 @@ def table_rows(report: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
                      "seconds per step", *_stat(result["seconds_per_step"])))
         rows.append(("training", f"{size} samples per second", f"{result['samples_per_s']:.3g}",
                      "", "1/s"))
+        base = result["seconds_per_step"]["median"]
+        for name, step in result.get("candidates", {}).items():
+            rows.append(("training", f"{size} seconds per step, {name} "
+                         f"(x{base / step['median']:.2f} the baseline's speed)", *_stat(step)))
     collection = sections.get("collection")
     if collection and "error" not in collection:
         rows.append(("collection", "seconds per episode",
@@ -170,3 +224,42 @@ def print_table(report: dict[str, Any]) -> None:
     console = Console(width=140)
     console.print(table)
     console.print(goals_table)
+
+
+# The block of a markdown file (the README's performance table) that ``bench.readme`` rewrites.
+README_BEGIN = "<!-- bench:begin (python -m pact.bench bench.readme=README.md writes this block) -->"
+README_END = "<!-- bench:end -->"
+# The README's share of the figures: the loop's budgets and issue 31's (the full table is in the
+# printed output and bench.json).
+README_SECTIONS = ("speed", "training", "control")
+
+
+def markdown_tables(report: dict[str, Any], source: str,
+                    sections: tuple[str, ...] | None = None) -> str:
+    """The figures (of ``sections``; None: all but memory) and the goals as markdown, with the
+    run they came from."""
+    machine = report["machine"]
+    lines = [f"Measured by `{source}` at commit {report['commit']} on {machine['cpu_model']} "
+             f"({machine['cpu_count']} cores, {machine['torch_threads']} torch thread(s), torch "
+             f"{machine['torch_version']}, load {machine['load_average_1min']:.2f}), "
+             f"{report['created']}; each figure beside its baseline from the same run.", "",
+             "| section | figure | median | p90 | unit |", "|---|---|---|---|---|"]
+    lines += [f"| {' | '.join(row)} |" for row in table_rows(report)
+              if (row[0] in sections if sections else row[0] != "memory")]
+    lines += ["", "| goal | value | limit | met |", "|---|---|---|---|"]
+    for goal in report["goals"]:
+        value = "-" if goal["value"] is None else f"{goal['value']:.4g} {goal['unit']}"
+        met = {True: "met", False: "**missed**", None: "not measured"}[goal["met"]]
+        lines.append(f"| {goal['name']} | {value} | {goal['limit']} {goal['unit']} | {met} |")
+    return "\n".join(lines)
+
+
+def write_readme_block(path: str, report: dict[str, Any], source: str) -> None:
+    """Replace the bench block of ``path`` (between README_BEGIN and README_END)."""
+    text = Path(path).read_text()
+    begin, end = text.find(README_BEGIN), text.find(README_END)
+    if begin < 0 or end < begin:
+        raise PactError(f"bench.readme={path}: no block between {README_BEGIN!r} and "
+                        f"{README_END!r} to write the tables into")
+    block = f"{README_BEGIN}\n{markdown_tables(report, source, README_SECTIONS)}\n"
+    atomic_write_text(Path(path), text[:begin] + block + text[end:])

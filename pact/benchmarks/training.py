@@ -43,15 +43,50 @@ def synthetic_batch(config, batch_size: int, seed: int) -> dict[str, Any]:
     return batch
 
 
-def bench_training(model: dict[str, Any], trainer: dict[str, Any], steps: int, warmup: int,
-                   max_cpu_batch: int | None, threads: int = 1, seed: int = 0
-                   ) -> dict[str, Any]:
+# Issue 31: ways to a faster step, each timed on the same batches after the baseline in the same
+# process: bf16 autocast (Lightning's bf16-mixed) and the step without dropout (what dropout
+# costs: its masks were 29 % of a profiled step's self time; an upper bound, not an option).
+TRAINING_CANDIDATES = {"bf16_mixed": ({}, {"precision": "bf16-mixed"}),
+                       "no_dropout": ({"dropout": 0.0}, {})}
+
+
+def _time_steps(model_cfg: dict[str, Any], trainer_cfg: dict[str, Any], stats, batches: list,
+                seed: int, cuda: bool) -> tuple[list[float], int]:
+    """Wall seconds of every optimiser step of one fit over ``batches``, and the parameters."""
     import lightning.pytorch as pl
     import torch
     from lightning.pytorch.callbacks import ModelSummary
     from torch.utils.data import DataLoader
 
     from pact.training import build_module, build_trainer
+
+    pl.seed_everything(seed, verbose=False)
+    module = build_module(model_cfg, trainer_cfg, stats, seed=seed)
+    durations: list[float] = []
+
+    class StepTimer(pl.Callback):
+        def on_train_batch_start(self, trainer, pl_module, batch, batch_idx):
+            if cuda:
+                torch.cuda.synchronize()
+            self.start = time.perf_counter()
+
+        def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx):
+            if cuda:
+                torch.cuda.synchronize()
+            durations.append(time.perf_counter() - self.start)
+
+    with tempfile.TemporaryDirectory(prefix="pact-bench-train-") as run_dir:
+        fit = build_trainer(trainer_cfg, run_dir, logger=False, extra_callbacks=[StepTimer()])
+        # The model summary is noise here (and counts FLOPs with an extra forward pass).
+        fit.callbacks[:] = [c for c in fit.callbacks if not isinstance(c, ModelSummary)]
+        fit.fit(module, train_dataloaders=DataLoader(batches, batch_size=None, shuffle=False))
+    return durations, int(sum(p.numel() for p in module.parameters()))
+
+
+def bench_training(model: dict[str, Any], trainer: dict[str, Any], steps: int, warmup: int,
+                   max_cpu_batch: int | None, threads: int = 1, seed: int = 0,
+                   candidates: bool = True) -> dict[str, Any]:
+    import torch
 
     set_threads(threads)
     logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)
@@ -69,35 +104,24 @@ def bench_training(model: dict[str, Any], trainer: dict[str, Any], steps: int, w
                    "log_every_n_steps": max(1, total), "batch_size": batch_size,
                    "devices": 1 if cuda else trainer.get("devices", "auto"),
                    "strategy": "auto"}
-    pl.seed_everything(seed, verbose=False)
-    module = build_module(config.to_dict(), trainer_cfg, unit_stats(config), seed=seed)
     batches = [synthetic_batch(config, batch_size, seed + i) for i in range(total)]
-    durations: list[float] = []
+    stats = unit_stats(config)
 
-    class StepTimer(pl.Callback):
-        def on_train_batch_start(self, trainer, pl_module, batch, batch_idx):
-            if cuda:
-                torch.cuda.synchronize()
-            self.start = time.perf_counter()
-
-        def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx):
-            if cuda:
-                torch.cuda.synchronize()
-            durations.append(time.perf_counter() - self.start)
+    def timed(model_over: dict[str, Any], trainer_over: dict[str, Any]) -> tuple[dict, int]:
+        durations, parameters = _time_steps({**config.to_dict(), **model_over},
+                                            {**trainer_cfg, **trainer_over}, stats, batches,
+                                            seed, cuda)
+        kept = durations[max(0, warmup):]
+        if not kept:
+            raise RuntimeError(f"training ran {len(durations)} steps, none after {warmup} "
+                               "warm-up")
+        return summarise(kept, scale=1.0, unit="s"), parameters
 
     if cuda:
         torch.cuda.reset_peak_memory_stats()
-    with tempfile.TemporaryDirectory(prefix="pact-bench-train-") as run_dir:
-        fit = build_trainer(trainer_cfg, run_dir, logger=False, extra_callbacks=[StepTimer()])
-        # The model summary is noise here (and counts FLOPs with an extra forward pass).
-        fit.callbacks[:] = [c for c in fit.callbacks if not isinstance(c, ModelSummary)]
-        fit.fit(module, train_dataloaders=DataLoader(batches, batch_size=None, shuffle=False))
-    timed = durations[max(0, warmup):]
-    if not timed:
-        raise RuntimeError(f"training ran {len(durations)} steps, none after {warmup} warm-up")
-    step = summarise(timed, scale=1.0, unit="s")
+    step, parameters = timed({}, {})
     out = {
-        "model": describe(config), "parameters": int(sum(p.numel() for p in module.parameters())),
+        "model": describe(config), "parameters": parameters,
         "device": "cuda" if cuda else "cpu", "precision": str(trainer.get("precision")),
         "batch_size": batch_size, "preset_batch_size": preset_batch,
         "seconds_per_step": step,
@@ -106,4 +130,7 @@ def bench_training(model: dict[str, Any], trainer: dict[str, Any], steps: int, w
     }
     if cuda:
         out["cuda_max_memory_allocated_mb"] = torch.cuda.max_memory_allocated() / 2**20
+    if candidates and not cuda:
+        out["candidates"] = {name: timed(m, t)[0]
+                             for name, (m, t) in TRAINING_CANDIDATES.items()}
     return out

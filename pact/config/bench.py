@@ -7,9 +7,10 @@ from dataclasses import dataclass, field
 
 from pact.config.stages import _at_least, _fail
 
-BENCH_SECTIONS = ("inference", "control", "simulation", "training", "collection", "bridge")
+BENCH_SECTIONS = ("inference", "speed", "control", "simulation", "training", "collection",
+                  "bridge")
 # bridge starts franky-sim and two trainings (about 2 minutes): run when named only
-DEFAULT_SECTIONS = ("inference", "control", "simulation", "training", "collection")
+DEFAULT_SECTIONS = ("inference", "speed", "control", "simulation", "training", "collection")
 
 @dataclass
 class BenchConfig:
@@ -19,7 +20,7 @@ class BenchConfig:
         repeats: timed repeats per figure.
         warmup: untimed calls before them.
         sizes: model sizes (preset names) whose inference and training are measured.
-        sections: sections run (null: inference, control, simulation, training, collection;
+        sections: sections run (null: inference, speed, control, simulation, training, collection;
             ``bridge``, the robot bridge against franky-sim, runs only when named).
         paper_repeats: repeats at paper size (a paper-size M = 10 sample takes about 1 s on CPU).
         threads: torch threads per measured process (2 thrash on 2 shared cores).
@@ -33,6 +34,11 @@ class BenchConfig:
         bridge_seconds: length of each bridge trial against franky-sim (s).
         bridge_trainings: training processes beside the bridge's second trial (0: quiet only).
         bridge_settle_s: how long the trainings run before that trial (past their start-up).
+        readme: a markdown file (README.md) whose block between the bench markers
+            (pact.benchmarks.table.README_BEGIN / README_END) is rewritten with this run's
+            tables; null: none.
+        speed_policy: a trained policy folder the speed section also measures (its candidates'
+            distance from float32 means most on trained weights); null: random weights only.
     """
 
     repeats: int = 20
@@ -50,6 +56,8 @@ class BenchConfig:
     bridge_seconds: float = 14.0
     bridge_trainings: int = 2
     bridge_settle_s: float = 30.0
+    readme: str | None = None
+    speed_policy: str | None = None
 
     def __post_init__(self) -> None:
         _at_least("bench", self, 1, "repeats", "paper_repeats", "threads", "train_steps",

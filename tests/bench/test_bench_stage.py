@@ -67,7 +67,8 @@ def test_smoke_bench_writes_every_field(tmp_path: Path) -> None:
     assert report["sizes"]["small"]["d_model"] == int(compose("preset=small").model.d_model)
 
     sections = report["sections"]
-    assert set(sections) == {"inference", "control", "simulation", "training", "collection"}
+    assert set(sections) == {"inference", "speed", "control", "simulation", "training",
+                             "collection"}
     for size in ("smoke", "small"):
         cpu = sections["inference"][size]["devices"]["cpu"]
         for key in ("batched", "sequential", "deterministic", "encode", "decode_m",
@@ -79,7 +80,28 @@ def test_smoke_bench_writes_every_field(tmp_path: Path) -> None:
         _check_summary(training["seconds_per_step"], f"training.{size}")
         assert _positive(training["samples_per_s"]) and _positive(training["peak_rss_mb"])
         assert training["batch_size"] >= 1
+        assert set(training["candidates"]) == {"bf16_mixed", "no_dropout"}
+        for name, step in training["candidates"].items():
+            _check_summary(step, f"training.{size}.candidates.{name}")
     assert "1" in sections["inference"]["smoke"]["thread_sweep_batched"]  # the run's own size
+    for size in ("smoke", "small"):
+        speed = sections["speed"][size]
+        assert speed["weights"] == "random"
+        assert speed["model"]["d_model"] == report["sizes"][size]["d_model"]
+        assert _positive(speed["multiply_adds_g"])
+        _check_summary(speed["float32"], f"speed.{size}.float32")
+        roof = speed["roofline"]
+        assert _positive(roof["peak_gmacs_per_s"]["float32"]) and _positive(roof["roofline_ratio"])
+        assert roof["roofline_ratio"] == pytest.approx(
+            roof["peak_gmacs_per_s"]["float32"] / roof["achieved_gmacs_per_s"])
+        assert set(speed["candidates"]) == {"bf16_autocast", "int8_dynamic"}
+        for name, candidate in speed["candidates"].items():
+            _check_summary(candidate, f"speed.{size}.{name}")
+            # a lower precision moves the chunks, and the flag follows the stated tolerance
+            assert candidate["max_abs_dq_rad"] > 0
+            assert candidate["within_tolerance"] == (
+                candidate["max_abs_dq_rad"] <= speed["tolerance"]["max_abs_dq_rad"]
+                and candidate["sigma_rel_error"] <= speed["tolerance"]["sigma_rel_error"])
 
     control = sections["control"]
     assert set(control["cases"]) == {"slewing_plain", "slewing_preallocated", "settled_plain",
@@ -99,16 +121,20 @@ def test_smoke_bench_writes_every_field(tmp_path: Path) -> None:
     assert _positive(collection["episodes_per_minute"])
     assert collection["bytes_per_episode"]["median"] > 1000
 
-    expected_jobs = {"inference/smoke", "inference/small", "control", "simulation",
-                     "training/smoke", "training/small", "collection", "bench process"}
+    expected_jobs = {"inference/smoke", "inference/small", "speed/smoke", "speed/small",
+                     "control", "simulation", "training/smoke", "training/small", "collection",
+                     "bench process"}
     assert set(report["memory_peak_rss_mb"]) == expected_jobs
     assert all(_positive(v) for v in report["memory_peak_rss_mb"].values())
     names = {g["name"]: g for g in report["goals"]}
     assert set(names) == {"batched_over_sequential/smoke", "batched_over_sequential/small",
-                          "m10_median_ms/small", "control_tick_us"}
-    assert all(isinstance(g["met"], bool) for g in names.values())
-    small = sections["inference"]["small"]["devices"]["cpu"]
-    assert names["m10_median_ms/small"]["value"] == small["batched"]["median"]
+                          "m10_median_ms/small", "m10_p90_ms/paper", "m10_roofline_ratio/paper",
+                          "control_tick_us"}
+    paper_goals = {"m10_p90_ms/paper", "m10_roofline_ratio/paper"}  # paper size not benched
+    assert all(names[n]["met"] is None for n in paper_goals)
+    assert all(isinstance(g["met"], bool) for n, g in names.items() if n not in paper_goals)
+    assert (names["m10_median_ms/small"]["value"]
+            == sections["speed"]["small"]["float32"]["median"])
 
 
 def test_sections_subset_runs_only_those(tmp_path: Path) -> None:
@@ -171,13 +197,68 @@ def test_goals_met_and_missed() -> None:
         return {"devices": {"cpu": {"batched": {"median": batched},
                                     "batched_over_sequential": batched / sequential}}}
 
+    def speed(float32: float, candidate_p90: float, within: bool, ratio: float) -> dict:
+        return {"float32": {"median": float32, "p90": float32},
+                "candidates": {"int8_dynamic": {"p90": candidate_p90,
+                                                "within_tolerance": within}},
+                "roofline": {"roofline_ratio": ratio}}
+
     sections = {"inference": {"small": inference(40.0, 100.0), "smoke": inference(2.0, 10.0)},
+                "speed": {"small": speed(25.0, 10.0, True, 1.2),
+                          "paper": speed(290.0, 100.0, False, 1.4)},
                 "control": {"worst_median_us": 4.0}}
-    met = {g["name"]: g["met"] for g in goals(sections)}
-    assert met == {"batched_over_sequential/small": False, "batched_over_sequential/smoke": True,
-                   "m10_median_ms/small": False, "control_tick_us": True}
-    assert {g["name"]: g["met"] for g in goals({})} == {"m10_median_ms/small": None,
-                                                        "control_tick_us": None}
+    found = {g["name"]: g for g in goals(sections)}
+    assert {name: g["met"] for name, g in found.items()} == {
+        "batched_over_sequential/small": False, "batched_over_sequential/smoke": True,
+        "m10_median_ms/small": False, "m10_p90_ms/paper": False,
+        "m10_roofline_ratio/paper": True, "control_tick_us": True}
+    # a candidate out of tolerance never counts, however fast
+    assert found["m10_p90_ms/paper"]["value"] == 290.0
+    sections["speed"]["paper"]["candidates"]["int8_dynamic"]["within_tolerance"] = True
+    assert {g["name"]: g for g in goals(sections)}["m10_p90_ms/paper"]["value"] == 100.0
+    assert {g["name"]: g["met"] for g in goals({})} == {
+        "m10_median_ms/small": None, "m10_p90_ms/paper": None, "m10_roofline_ratio/paper": None,
+        "control_tick_us": None}
+
+
+def test_multiply_adds_are_counted_in_inference_mode() -> None:
+    import torch
+
+    from pact.benchmarks.speed import pass_multiply_adds
+
+    layer, x = torch.nn.Linear(4, 3), torch.ones(5, 4)
+
+    def call() -> None:
+        with torch.inference_mode():
+            layer(x)
+
+    assert pass_multiply_adds(call) == 5 * 4 * 3
+
+
+def test_readme_block_is_rewritten_and_only_it(tmp_path: Path) -> None:
+    from pact.benchmarks.table import README_BEGIN, README_END, write_readme_block
+
+    report = {"commit": "abc1234", "created": "2026-12-24T00:00:00+00:00",
+              "machine": {"cpu_model": "CPU", "cpu_count": 2, "torch_threads": 1,
+                          "torch_version": "2.13.0", "load_average_1min": 0.5},
+              "sections": {"control": {"cases": {"settled_plain": {
+                  "median": 3.0, "p90": 4.0, "unit": "us"}},
+                  "observe_per_inference": {"median": 1.0, "p90": 2.0, "unit": "us"}}},
+              "memory_peak_rss_mb": {"control": 100.0}, "goals": []}
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# top\n{README_BEGIN}\nold table\n{README_END}\n## after\n")
+    write_readme_block(str(readme), report, "python -m pact.bench")
+    text = readme.read_text()
+    assert text.startswith("# top\n") and text.endswith(f"{README_END}\n## after\n")
+    assert "old table" not in text and "| control | tick + impedance law, settled_plain | 3 |" in text
+    assert "`python -m pact.bench` at commit abc1234" in text
+    write_readme_block(str(readme), report, "python -m pact.bench")
+    assert readme.read_text() == text  # idempotent
+    bare = tmp_path / "NOTES.md"
+    bare.write_text("no markers\n")
+    with pytest.raises(PactError, match="NOTES.md"):
+        write_readme_block(str(bare), report, "python -m pact.bench")
+    assert bare.read_text() == "no markers\n"  # nothing lost
 
 
 @pytest.mark.slow

@@ -1,0 +1,155 @@
+"""Issue 31: the M = 10 pass against the machine's own peak, and ways to make it faster.
+
+Every figure here sits beside its baseline from the same process and run (the machine's speed
+drifts by up to 1.7x within a day, so figures of two runs do not compare):
+
+- **roofline**: the pass's multiply-adds (``torch.utils.flop_counter``: matmuls, convolutions,
+  attention) over its median time, against a large matmul of the same precision and thread
+  count, the feed-forward layer's own shape at paper size ((M x 101, 512) @ (512, 3200)).
+  ``roofline_ratio`` = peak rate / achieved rate: 1 is the matmul's own speed.
+- **candidates**: the same M = 10 call with the same weights and noise, each with its latency and
+  its distance from the float32 reference: ``max_abs_dq_rad`` (the chunks denormalised to joint
+  targets) and ``sigma_rel_error`` (|sigma_W - sigma_W_ref| / sigma_W_ref, the signal behind
+  alpha). ``bf16_autocast`` runs the pass under CPU autocast to bfloat16; ``int8_dynamic`` swaps
+  the ViT's and the decoder's nn.Linear layers for torch's dynamically quantised int8 ones (the
+  attention's fused in-projection stays float32: nn.MultiheadAttention keeps it as a raw
+  parameter).
+
+Weights are random unless a trained policy is given; the tolerance of a candidate means most on
+trained weights, whose activations are not those of a random initialisation.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable
+from contextlib import nullcontext
+from typing import Any
+
+import numpy as np
+import torch
+from torch.utils.flop_counter import FlopCounterMode
+
+from pact.benchmarks.inference import random_observation
+from pact.benchmarks.sizes import describe, model_config, random_policy
+from pact.benchmarks.timing import summarise, time_calls
+from pact.control.deviation import weighted_sigma
+
+# The issue's tolerance of a faster pass against the float32 reference.
+MAX_ABS_DQ_RAD = 1e-3
+MAX_SIGMA_REL_ERROR = 0.01
+# The roofline matmul: the paper-size feed-forward layer over M x (K+1) query rows.
+ROOFLINE_SHAPE = (1010, 512, 3200)
+
+
+class _GlobalOnly:
+    """Stands in for FlopCounterMode's module tracker, whose backward hooks fail on the
+    inference-mode tensors Policy.sample makes; every count then goes to "Global" alone."""
+
+    parents = {"Global"}
+
+    def __enter__(self) -> _GlobalOnly:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+
+def pass_multiply_adds(call: Callable[[], Any]) -> float:
+    """Multiply-adds of one call (FlopCounterMode counts 2 flops per multiply-add)."""
+    counter = FlopCounterMode(display=False)
+    counter.mod_tracker = _GlobalOnly()
+    with counter:
+        call()
+    return counter.get_total_flops() / 2.0
+
+
+def matmul_peak_gmacs(dtype: torch.dtype, repeats: int, warmup: int) -> float:
+    """G multiply-adds per second of one large matmul in ``dtype`` at this process's threads."""
+    rows, inner, cols = ROOFLINE_SHAPE
+    generator = torch.Generator().manual_seed(0)
+    a = torch.randn(rows, inner, generator=generator).to(dtype)
+    b = torch.randn(inner, cols, generator=generator).to(dtype)
+    with torch.inference_mode():
+        seconds = float(np.median(time_calls(lambda: a @ b, repeats, warmup)))
+    return rows * inner * cols / seconds / 1e9
+
+
+def _int8_dynamic(policy):
+    """The policy with the ViT's and the action decoder's nn.Linear layers int8 (dynamic).
+
+    The fusion encoder stays float32: nn.TransformerEncoderLayer's inference fast path reads
+    ``linear1.weight.device``, which a quantised Linear does not have; it sees 2-5 tokens, so it
+    is a small share of the pass.
+    """
+    quantised = copy.copy(policy)
+    quantised.net = net = copy.deepcopy(policy.net)
+    for owner, name in ((net.encoder, "vit"), (net, "decoder")):
+        setattr(owner, name, torch.ao.quantization.quantize_dynamic(
+            getattr(owner, name), {torch.nn.Linear}, dtype=torch.qint8))
+    return quantised
+
+
+def _distance(chunks: np.ndarray, reference: np.ndarray, denormalize) -> dict[str, float]:
+    sigma, sigma_ref = weighted_sigma(chunks), weighted_sigma(reference)
+    dq = np.abs(denormalize(chunks) - denormalize(reference))
+    return {"max_abs_dq_rad": float(dq.max()),
+            "sigma_rel_error": float(abs(sigma - sigma_ref) / max(sigma_ref, 1e-12)),
+            "sigma_w": float(sigma), "sigma_w_reference": float(sigma_ref)}
+
+
+def bench_speed(policy, observation: dict[str, Any], num_samples: int, repeats: int,
+                warmup: int) -> dict[str, Any]:
+    """Roofline and candidates of ``policy.sample(**observation, num_samples=M)``."""
+
+    def call(target, context=nullcontext) -> Callable[[], np.ndarray]:
+        def run() -> np.ndarray:
+            generator = torch.Generator().manual_seed(0)  # the same noise in every call
+            with context():
+                return target.sample(num_samples=num_samples, generator=generator,
+                                     **observation)
+        return run
+
+    reference_call = call(policy)
+    reference = reference_call()
+    macs = pass_multiply_adds(reference_call)
+    baseline = summarise(time_calls(reference_call, repeats, warmup))
+    peak = {"float32": matmul_peak_gmacs(torch.float32, repeats, warmup),
+            "bfloat16": matmul_peak_gmacs(torch.bfloat16, repeats, warmup)}
+    achieved = macs / (baseline["median"] / 1e3) / 1e9
+    out: dict[str, Any] = {
+        "multiply_adds_g": macs / 1e9,
+        "float32": baseline,
+        "roofline": {"matmul_shape": list(ROOFLINE_SHAPE), "peak_gmacs_per_s": peak,
+                     "achieved_gmacs_per_s": achieved,
+                     "roofline_ratio": peak["float32"] / achieved},
+        "tolerance": {"max_abs_dq_rad": MAX_ABS_DQ_RAD, "sigma_rel_error": MAX_SIGMA_REL_ERROR},
+        "candidates": {},
+    }
+    candidates = {
+        "bf16_autocast": call(policy, lambda: torch.autocast("cpu", dtype=torch.bfloat16)),
+        "int8_dynamic": call(_int8_dynamic(policy)),
+    }
+    for name, run in candidates.items():
+        distance = _distance(run(), reference, policy.denormalize)
+        out["candidates"][name] = {
+            **summarise(time_calls(run, repeats, warmup)), **distance,
+            "within_tolerance": bool(distance["max_abs_dq_rad"] <= MAX_ABS_DQ_RAD
+                                     and distance["sigma_rel_error"] <= MAX_SIGMA_REL_ERROR)}
+    return out
+
+
+def bench_speed_size(model: dict[str, Any], camera: tuple[int, int], repeats: int, warmup: int,
+                     num_samples: int, policy_dir: str | None = None) -> dict[str, Any]:
+    """``bench_speed`` of a random-init CVAE of one size, or of the trained one at
+    ``policy_dir`` (its own size; ``model`` then unused)."""
+    if policy_dir is not None:
+        from pact.model import load_policy
+
+        policy = load_policy(policy_dir)
+    else:
+        policy = random_policy(model_config(model, "cvae"))
+    image, torque, extra = random_observation(camera)
+    observation = {"image": image, "torque": torque, **extra}
+    return {"model": describe(policy.config), "weights": policy_dir or "random",
+            **bench_speed(policy, observation, num_samples, repeats, warmup)}
