@@ -109,13 +109,16 @@ def test_one_round_runs_end_to_end_and_a_second_run_skips_it(tmp_path):
 
 
 def test_the_signal_sweep_reads_the_small_presets_last_round(tmp_path):
-    """jobs/signals.sh runs after the quickstart on its final policies: its fixed overrides name
-    the runs and stores the pipeline's last DAgger round wrote."""
+    """The sweep jobs (jobs/claim.sh, jobs/signals.sh) run after the quickstart on its final
+    policies: the fixed overrides of jobs/sweep_lib.sh, which both source, name the runs and
+    stores the pipeline's last DAgger round wrote."""
     from pact.experiment.pipeline import compose_stage, round_overrides
 
-    script = (ROOT / "jobs" / "signals.sh").read_text()
+    script = (ROOT / "jobs" / "sweep_lib.sh").read_text()
     last_round = re.search(r"^last_round=\((.+)\)$", script, re.MULTILINE)
-    assert last_round, "jobs/signals.sh no longer sets last_round"
+    assert last_round, "jobs/sweep_lib.sh no longer sets last_round"
+    for job in ("claim.sh", "signals.sh"):
+        assert 'source "$(dirname "$0")/sweep_lib.sh"' in (ROOT / "jobs" / job).read_text(), job
     base_overrides = ["preset=small", f"paths.output_dir={tmp_path}"]
     base = compose_stage(base_overrides, None)
     expected = compose_stage([*base_overrides, *round_overrides(

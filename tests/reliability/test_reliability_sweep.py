@@ -29,10 +29,11 @@ def job_results(sweep: Path, pattern: str = "*/results.json") -> dict[str, tuple
 
 
 def signals_subdir() -> str:
-    """The ``hydra.sweep.subdir=...`` override jobs/signals.sh passes (tested here as written)."""
-    script = (Path(__file__).resolve().parents[2] / "jobs" / "signals.sh").read_text()
+    """The ``hydra.sweep.subdir=...`` override the sweep jobs pass (jobs/sweep_lib.sh's
+    run_sweep; tested here as written)."""
+    script = (Path(__file__).resolve().parents[2] / "jobs" / "sweep_lib.sh").read_text()
     match = re.search(r"'(hydra\.sweep\.subdir=[^']+)'", script)
-    assert match, "jobs/signals.sh no longer sets hydra.sweep.subdir"
+    assert match, "jobs/sweep_lib.sh no longer sets hydra.sweep.subdir"
     return match.group(1)
 
 
