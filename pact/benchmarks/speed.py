@@ -10,7 +10,8 @@ drifts by up to 1.7x within a day, so figures of two runs do not compare):
 - **candidates**: the same M = 10 call with the same weights and noise, each with its latency and
   its distance from the float32 reference: ``max_abs_dq_rad`` (the chunks denormalised to joint
   targets) and ``sigma_rel_error`` (|sigma_W - sigma_W_ref| / sigma_W_ref, the signal behind
-  alpha). ``bf16_autocast`` runs the pass under CPU autocast to bfloat16; ``int8_dynamic`` swaps
+  alpha). ``bf16_autocast`` runs the pass under CPU autocast to bfloat16; ``bf16_weights`` also
+  stores the weights in bfloat16 (autocast then casts no weight per call); ``int8_dynamic`` swaps
   the ViT's and the decoder's nn.Linear layers for torch's dynamically quantised int8 ones (the
   attention's fused in-projection stays float32: nn.MultiheadAttention keeps it as a raw
   parameter).
@@ -75,6 +76,14 @@ def matmul_peak_gmacs(dtype: torch.dtype, repeats: int, warmup: int) -> float:
     return rows * inner * cols / seconds / 1e9
 
 
+def _bf16_weights(policy):
+    """The policy with its weights stored in bfloat16 (run under autocast, which then casts only
+    activations, not every weight at every call)."""
+    cast = copy.copy(policy)
+    cast.net = copy.deepcopy(policy.net).to(torch.bfloat16)
+    return cast
+
+
 def _int8_dynamic(policy):
     """The policy with the ViT's and the action decoder's nn.Linear layers int8 (dynamic).
 
@@ -126,14 +135,18 @@ def bench_speed(policy, observation: dict[str, Any], num_samples: int, repeats: 
         "tolerance": {"max_abs_dq_rad": MAX_ABS_DQ_RAD, "sigma_rel_error": MAX_SIGMA_REL_ERROR},
         "candidates": {},
     }
+    bf16 = lambda: torch.autocast("cpu", dtype=torch.bfloat16)  # noqa: E731
     candidates = {
-        "bf16_autocast": call(policy, lambda: torch.autocast("cpu", dtype=torch.bfloat16)),
+        "bf16_autocast": call(policy, bf16),
+        "bf16_weights": call(_bf16_weights(policy), bf16),
         "int8_dynamic": call(_int8_dynamic(policy)),
     }
     for name, run in candidates.items():
         distance = _distance(run(), reference, policy.denormalize)
+        timing = summarise(time_calls(run, repeats, warmup))
         out["candidates"][name] = {
-            **summarise(time_calls(run, repeats, warmup)), **distance,
+            **timing, **distance,
+            "achieved_gmacs_per_s": macs / (timing["median"] / 1e3) / 1e9,
             "within_tolerance": bool(distance["max_abs_dq_rad"] <= MAX_ABS_DQ_RAD
                                      and distance["sigma_rel_error"] <= MAX_SIGMA_REL_ERROR)}
     return out

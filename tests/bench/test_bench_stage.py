@@ -94,7 +94,7 @@ def test_smoke_bench_writes_every_field(tmp_path: Path) -> None:
         assert _positive(roof["peak_gmacs_per_s"]["float32"]) and _positive(roof["roofline_ratio"])
         assert roof["roofline_ratio"] == pytest.approx(
             roof["peak_gmacs_per_s"]["float32"] / roof["achieved_gmacs_per_s"])
-        assert set(speed["candidates"]) == {"bf16_autocast", "int8_dynamic"}
+        assert set(speed["candidates"]) == {"bf16_autocast", "bf16_weights", "int8_dynamic"}
         for name, candidate in speed["candidates"].items():
             _check_summary(candidate, f"speed.{size}.{name}")
             # a lower precision moves the chunks, and the flag follows the stated tolerance
