@@ -67,10 +67,17 @@ def assemble(cfg: DictConfig, settings, specs: dict[str, Any],
     }
 
 
-def _command_line() -> str:
-    """The command as typed, minus bench.readme (what regenerates the figures)."""
-    arguments = [a for a in sys.argv[1:] if not a.startswith("bench.readme=")]
-    return " ".join(["python -m pact.bench", *arguments])
+def command_line(arguments: list[str]) -> str:
+    """The command that regenerates the figures, for the README: the arguments minus
+    bench.readme and paths.output_dir, an absolute path value as ``<path>`` (committed docs
+    carry no machine paths)."""
+    kept = []
+    for argument in arguments:
+        key, _, value = argument.partition("=")
+        if key.lstrip("+") in ("bench.readme", "paths.output_dir"):
+            continue
+        kept.append(f"{key}=<path>" if value.startswith("/") else argument)
+    return " ".join(["python -m pact.bench", *kept])
 
 
 def run(cfg: DictConfig) -> Path:
@@ -89,7 +96,7 @@ def run(cfg: DictConfig) -> Path:
     print_table(report)
     print(f"bench: {out_path}")
     if cfg.bench.get("readme"):
-        write_readme_block(str(cfg.bench.readme), report, _command_line())
+        write_readme_block(str(cfg.bench.readme), report, command_line(sys.argv[1:]))
         print(f"bench: tables written into {cfg.bench.readme}")
     failed = {k: v["error"] for k, v in results.items() if "error" in v}
     if failed:

@@ -244,7 +244,8 @@ def markdown_tables(report: dict[str, Any], source: str,
              f"{machine['torch_version']}, load {machine['load_average_1min']:.2f}), "
              f"{report['created']}; each figure beside its baseline from the same run.", "",
              "| section | figure | median | p90 | unit |", "|---|---|---|---|---|"]
-    lines += [f"| {' | '.join(row)} |" for row in table_rows(report)
+    lines += [f"| {' | '.join(cell.replace('|', chr(92) + '|') for cell in row)} |"
+              for row in table_rows(report)
               if (row[0] in sections if sections else row[0] != "memory")]
     lines += ["", "| goal | value | limit | met |", "|---|---|---|---|"]
     for goal in report["goals"]:

@@ -235,6 +235,15 @@ def test_multiply_adds_are_counted_in_inference_mode() -> None:
     assert pass_multiply_adds(call) == 5 * 4 * 3
 
 
+def test_readme_command_line_names_no_machine_path() -> None:
+    from pact.benchmarks.suite import command_line
+
+    assert command_line(["preset=small", "bench.speed_policy=/home/me/outputs/policy",
+                         "paths.output_dir=/tmp/x", "bench.readme=README.md",
+                         "bench.sizes=[small,paper]"]) == (
+        "python -m pact.bench preset=small bench.speed_policy=<path> bench.sizes=[small,paper]")
+
+
 def test_readme_block_is_rewritten_and_only_it(tmp_path: Path) -> None:
     from pact.benchmarks.table import README_BEGIN, README_END, write_readme_block
 
@@ -254,6 +263,10 @@ def test_readme_block_is_rewritten_and_only_it(tmp_path: Path) -> None:
     assert "`python -m pact.bench` at commit abc1234" in text
     write_readme_block(str(readme), report, "python -m pact.bench")
     assert readme.read_text() == text  # idempotent
+    # a figure's own | never splits its markdown cell
+    report["sections"]["control"]["cases"] = {"a |b| c": {"median": 1.0, "p90": 2.0, "unit": "us"}}
+    write_readme_block(str(readme), report, "python -m pact.bench")
+    assert "| control | tick + impedance law, a \\|b\\| c | 1 | 2 | us |" in readme.read_text()
     bare = tmp_path / "NOTES.md"
     bare.write_text("no markers\n")
     with pytest.raises(PactError, match="NOTES.md"):
