@@ -25,7 +25,7 @@ from pact.control.deviation import weighted_sigma
 
 
 def random_observation(camera: tuple[int, int], seed: int = 0
-                 ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+                       ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     """A camera-sized random frame (H, W, 3) uint8, a torque (7,) N m and the extra inputs:
     joint positions (7,) rad and a torque change (7,) N m, read only by a policy with
     model.joint_position_token / model.torque_change_token. Preprocessing counts."""

@@ -108,7 +108,7 @@ def plan_jobs(cfg: DictConfig, settings: BenchSettings, specs: dict[str, dict[st
                     num_samples=num_samples)))
             if cfg.bench.get("speed_policy"):
                 jobs.append(Job("speed/trained", "speed:bench_speed_size", dict(
-                    model=model, camera=(int(cfg.sim.camera.height), int(cfg.sim.camera.width)),
+                    camera=(int(cfg.sim.camera.height), int(cfg.sim.camera.width)),
                     repeats=settings.repeats, warmup=settings.warmup, num_samples=num_samples,
                     policy_dir=str(cfg.bench.speed_policy))))
         elif section == "control":

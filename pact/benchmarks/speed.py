@@ -35,6 +35,7 @@ from pact.benchmarks.inference import random_observation
 from pact.benchmarks.sizes import describe, model_config, random_policy
 from pact.benchmarks.timing import summarise, time_calls
 from pact.control.deviation import weighted_sigma
+from pact.model import load_policy
 
 # The issue's tolerance of a faster pass against the float32 reference.
 MAX_ABS_DQ_RAD = 1e-3
@@ -152,16 +153,17 @@ def bench_speed(policy, observation: dict[str, Any], num_samples: int, repeats: 
     return out
 
 
-def bench_speed_size(model: dict[str, Any], camera: tuple[int, int], repeats: int, warmup: int,
-                     num_samples: int, policy_dir: str | None = None) -> dict[str, Any]:
-    """``bench_speed`` of a random-init CVAE of one size, or of the trained one at
-    ``policy_dir`` (its own size; ``model`` then unused)."""
+def bench_speed_size(camera: tuple[int, int], repeats: int, warmup: int, num_samples: int,
+                     model: dict[str, Any] | None = None, policy_dir: str | None = None
+                     ) -> dict[str, Any]:
+    """``bench_speed`` of a random-init CVAE of the ``model`` size, or of the trained one at
+    ``policy_dir`` (its own size)."""
     if policy_dir is not None:
-        from pact.model import load_policy
-
         policy = load_policy(policy_dir)
-    else:
+    elif model is not None:
         policy = random_policy(model_config(model, "cvae"))
+    else:
+        raise ValueError("bench_speed_size: give a model size or a policy_dir")
     image, torque, extra = random_observation(camera)
     observation = {"image": image, "torque": torque, **extra}
     return {"model": describe(policy.config), "weights": policy_dir or "random",

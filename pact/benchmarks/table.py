@@ -234,10 +234,8 @@ README_END = "<!-- bench:end -->"
 README_SECTIONS = ("speed", "training", "control")
 
 
-def markdown_tables(report: dict[str, Any], source: str,
-                    sections: tuple[str, ...] | None = None) -> str:
-    """The figures (of ``sections``; None: all but memory) and the goals as markdown, with the
-    run they came from."""
+def markdown_tables(report: dict[str, Any], source: str, sections: tuple[str, ...]) -> str:
+    """The figures of ``sections`` and the goals as markdown, with the run they came from."""
     machine = report["machine"]
     lines = [f"Measured by `{source}` at commit {report['commit']} on {machine['cpu_model']} "
              f"({machine['cpu_count']} cores, {machine['torch_threads']} torch thread(s), torch "
@@ -245,8 +243,7 @@ def markdown_tables(report: dict[str, Any], source: str,
              f"{report['created']}; each figure beside its baseline from the same run.", "",
              "| section | figure | median | p90 | unit |", "|---|---|---|---|---|"]
     lines += [f"| {' | '.join(cell.replace('|', chr(92) + '|') for cell in row)} |"
-              for row in table_rows(report)
-              if (row[0] in sections if sections else row[0] != "memory")]
+              for row in table_rows(report) if row[0] in sections]
     lines += ["", "| goal | value | limit | met |", "|---|---|---|---|"]
     for goal in report["goals"]:
         value = "-" if goal["value"] is None else f"{goal['value']:.4g} {goal['unit']}"

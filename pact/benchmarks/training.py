@@ -84,8 +84,8 @@ def _time_steps(model_cfg: dict[str, Any], trainer_cfg: dict[str, Any], stats, b
 
 
 def bench_training(model: dict[str, Any], trainer: dict[str, Any], steps: int, warmup: int,
-                   max_cpu_batch: int | None, threads: int = 1, seed: int = 0,
-                   candidates: bool = True) -> dict[str, Any]:
+                   max_cpu_batch: int | None, threads: int = 1, seed: int = 0
+                   ) -> dict[str, Any]:
     import torch
 
     set_threads(threads)
@@ -130,7 +130,7 @@ def bench_training(model: dict[str, Any], trainer: dict[str, Any], steps: int, w
     }
     if cuda:
         out["cuda_max_memory_allocated_mb"] = torch.cuda.max_memory_allocated() / 2**20
-    if candidates and not cuda:
+    if not cuda:  # the candidates are CPU questions (issue 31)
         out["candidates"] = {name: timed(m, t)[0]
                              for name, (m, t) in TRAINING_CANDIDATES.items()}
     return out

@@ -25,6 +25,7 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from pact.common.errors import PactError
+from pact.common.layout import DEFAULT_HARNESS
 from pact.config.bench import BenchConfig
 from pact.config.diagnose import DiagnoseConfig
 from pact.config.mechanism import MechanismConfig
@@ -96,7 +97,7 @@ class ConfigSchema:
     preset_name: str = "small"
     recipe_name: str = "paper"
     preset_recipe: str = "paper"
-    harness_name: str = "v3"
+    harness_name: str = DEFAULT_HARNESS
     policy: Any = None  # exported policy dir, or a scripted policy name (hold, wrong)
     exp_name: str = "none"
     ckpt_path: Any = None
