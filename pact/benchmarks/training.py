@@ -44,10 +44,16 @@ def synthetic_batch(config, batch_size: int, seed: int) -> dict[str, Any]:
 
 
 # Issue 31: ways to a faster step, each timed on the same batches after the baseline in the same
-# process: bf16 autocast (Lightning's bf16-mixed) and the step without dropout (what dropout
-# costs: its masks were 29 % of a profiled step's self time; an upper bound, not an option).
-TRAINING_CANDIDATES = {"bf16_mixed": ({}, {"precision": "bf16-mixed"}),
-                       "no_dropout": ({"dropout": 0.0}, {})}
+# process: bf16 autocast (Lightning's bf16-mixed), pact/model/attention.py's explicit attention and
+# uniform-draw dropout masks, both together, and the step without dropout (what dropout costs: its
+# masks were 29 % of a profiled step's self time; an upper bound, not an option).
+TRAINING_CANDIDATES = {
+    "bf16_mixed": ({}, {"precision": "bf16-mixed"}),
+    "explicit_attention": ({}, {"attention_kernel": "explicit"}),
+    "bf16_mixed_explicit_attention": ({}, {"precision": "bf16-mixed",
+                                           "attention_kernel": "explicit"}),
+    "no_dropout": ({"dropout": 0.0}, {}),
+}
 
 
 def _time_steps(model_cfg: dict[str, Any], trainer_cfg: dict[str, Any], stats, batches: list,

@@ -21,6 +21,8 @@ from pact.control.profiles import TABLE_I
 
 LOGGER_KINDS = ("wandb", "csv", "none")
 SCHEDULERS = ("cosine", "constant")
+# trainer.attention_kernel: torch's kernels, or pact/model/attention.py's (issue 31).
+ATTENTION_KERNELS = ("fused", "explicit")
 
 
 def _fail(key: str, value: object, rule: str) -> None:
@@ -262,6 +264,11 @@ class TrainerConfig:
         kl_warmup_steps: CVAE KL weight ramps 0 -> beta over these steps, clipped to
             max_steps // 5 (0: off; not in the paper).
         precision: Lightning precision: 32-true on CPU, bf16-mixed on a recent GPU.
+        attention_kernel: how training steps compute attention and dropout: fused (torch's
+            nn.MultiheadAttention / SDPA and nn.Dropout, the paper's) | explicit (the same
+            networks with attention as matmuls and dropout masks from a uniform draw,
+            pact/model/attention.py; evaluation and export are unchanged). An option of issue 31,
+            in the deviations table.
         accelerator: Lightning accelerator (auto: a GPU where present, else the CPU).
         devices: Lightning devices (auto, a count or a list of ids).
         strategy: Lightning strategy (auto: DDP across several GPUs / nodes).
@@ -290,6 +297,7 @@ class TrainerConfig:
     scheduler: str = "cosine"
     kl_warmup_steps: int = 1000
     precision: str = "32-true"
+    attention_kernel: str = "fused"
     accelerator: str = "auto"
     devices: Any = "auto"
     strategy: str = "auto"
@@ -316,6 +324,9 @@ class TrainerConfig:
             _fail("trainer.weight_decay", self.weight_decay, "must be >= 0")
         if self.scheduler not in SCHEDULERS:
             _fail("trainer.scheduler", self.scheduler, f"expected one of {SCHEDULERS}")
+        if self.attention_kernel not in ATTENTION_KERNELS:
+            _fail("trainer.attention_kernel", self.attention_kernel,
+                  f"expected one of {ATTENTION_KERNELS}")
 
 
 @dataclass

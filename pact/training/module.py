@@ -17,9 +17,10 @@ import lightning.pytorch as pl
 import torch
 
 from pact.common import paper
-from pact.config.stages import SCHEDULERS
+from pact.config.stages import ATTENTION_KERNELS, SCHEDULERS
 from pact.data.sampler import mixed_seed
 from pact.data.stats import NormStats
+from pact.model.attention import use_explicit_attention
 from pact.model.config import ModelConfig
 from pact.model.losses import masked_l1
 from pact.model.policy import check_stats_match
@@ -44,11 +45,15 @@ class PolicyModule(pl.LightningModule):
     def __init__(self, model: dict[str, Any], stats: dict[str, Any], lr: float = paper.LR,
                  weight_decay: float = paper.WEIGHT_DECAY,
                  warmup_steps: int = paper.WARMUP_STEPS, scheduler: str = "cosine",
-                 kl_warmup_steps: int = 0, seed: int = 0, load_pretrained_vit: bool = True):
+                 kl_warmup_steps: int = 0, seed: int = 0, load_pretrained_vit: bool = True,
+                 attention_kernel: str = "fused"):
         super().__init__()
         self.save_hyperparameters()
         if scheduler not in SCHEDULERS:
             raise ValueError(f"trainer.scheduler={scheduler!r}: expected one of {SCHEDULERS}")
+        if attention_kernel not in ATTENTION_KERNELS:
+            raise ValueError(f"trainer.attention_kernel={attention_kernel!r}: expected one of "
+                             f"{ATTENTION_KERNELS}")
         self.model_config = ModelConfig.from_dict(model)
         self.stats = NormStats.from_dict(stats, source="PolicyModule stats")
         check_stats_match(self.model_config, self.stats, "PolicyModule stats")
@@ -56,6 +61,8 @@ class PolicyModule(pl.LightningModule):
         vit_path = self.model_config.vit.pretrained_path
         if vit_path and load_pretrained_vit:
             load_pretrained(self.net.encoder.vit, vit_path)
+        if attention_kernel == "explicit":  # training steps only; eval and export unchanged
+            use_explicit_attention(self.net)
         self.curriculum_scale = 0.0  # written by CurriculumCallback before every training step
 
     # -- losses -------------------------------------------------------------------------------

@@ -53,6 +53,8 @@ def train_hash(cfg: DictConfig, dataset_hash: str) -> str:
         trainer["init_from"] = policy_fingerprint(_init_policy_dir(cfg))
     else:  # a fresh start hashes as before the option existed: existing runs stay up to date
         trainer.pop("init_from", None)
+    if trainer.get("attention_kernel") == "fused":  # likewise the default kernel (issue 31)
+        trainer.pop("attention_kernel")
     return config_hash(cfg.model, trainer, cfg.data.augment, dataset_hash, int(cfg.seed))
 
 

@@ -46,7 +46,8 @@ def build_module(model_cfg: dict[str, Any], trainer_cfg: dict[str, Any], stats: 
         weight_decay=float(trainer_cfg.get("weight_decay", DEFAULTS.weight_decay)),
         warmup_steps=int(trainer_cfg.get("warmup_steps", DEFAULTS.warmup_steps)),
         scheduler=str(trainer_cfg.get("scheduler", DEFAULTS.scheduler)),
-        kl_warmup_steps=kl_warmup, seed=seed)
+        kl_warmup_steps=kl_warmup, seed=seed,
+        attention_kernel=str(trainer_cfg.get("attention_kernel", DEFAULTS.attention_kernel)))
 
 
 def build_trainer(trainer_cfg: dict[str, Any], run_dir: str | Path, logger: Any = False,

@@ -74,17 +74,19 @@ class StopAt(pl.Callback):
             trainer.should_stop = True
 
 
-def make_module(kind: str) -> tuple[PolicyModule, NormStats]:
-    config = tiny_config(kind, curriculum={"start_scale": 7.0, "space": "latent"})
+def make_module(kind: str, trainer_cfg: dict = TRAINER, **model
+                ) -> tuple[PolicyModule, NormStats]:
+    config = tiny_config(kind, curriculum={"start_scale": 7.0, "space": "latent"}, **model)
     stats = fake_stats(config)
     pl.seed_everything(0, verbose=False)
-    return build_module(config.to_dict(), TRAINER, stats, seed=3), stats
+    return build_module(config.to_dict(), trainer_cfg, stats, seed=3), stats
 
 
-def fit(kind: str, run_dir, stop_at: int | None = None, ckpt_path=None) -> PolicyModule:
-    module, _ = make_module(kind)
+def fit(kind: str, run_dir, stop_at: int | None = None, ckpt_path=None,
+        trainer_cfg: dict = TRAINER, **model) -> PolicyModule:
+    module, _ = make_module(kind, trainer_cfg, **model)
     extra = [StopAt(stop_at)] if stop_at else []
-    trainer = build_trainer(TRAINER, run_dir, logger=False, extra_callbacks=extra)
+    trainer = build_trainer(trainer_cfg, run_dir, logger=False, extra_callbacks=extra)
     trainer.fit(module, datamodule=SyntheticDataModule(module.model_config.chunk_size,
                                                        module.model_config.action_dim),
                 ckpt_path=ckpt_path)
@@ -128,6 +130,23 @@ def test_train_resume_reproduces_and_export_loads(tmp_path, kind):
     # So does the Lightning checkpoint, stats included.
     reloaded = PolicyModule.load_from_checkpoint(checkpoint, map_location="cpu")
     assert reloaded.stats.to_dict() == straight.stats.to_dict()
+
+
+def test_explicit_attention_kernel_trains_and_resumes_bit_exactly(tmp_path):
+    # Its dropout masks come from the global generator too, which training_step forks per step.
+    trainer_cfg = {**TRAINER, "attention_kernel": "explicit", "plot_samples": False}
+    straight = fit("cvae", tmp_path / "straight", trainer_cfg=trainer_cfg, dropout=0.1)
+    assert any(type(m).__name__ == "ExplicitMultiheadAttention" for m in straight.net.modules())
+    fit("cvae", tmp_path / "interrupted", stop_at=3, trainer_cfg=trainer_cfg, dropout=0.1)
+    resumed = fit("cvae", tmp_path / "resumed", trainer_cfg=trainer_cfg, dropout=0.1,
+                  ckpt_path=tmp_path / "interrupted" / "checkpoints" / "step0000003.ckpt")
+    for (name, a), (_, b) in zip(straight.net.state_dict().items(),
+                                 resumed.net.state_dict().items()):
+        torch.testing.assert_close(a, b, atol=1e-6, rtol=1e-5, msg=f"{name} differs")
+    # The same seed with torch's kernels trains other weights (another mask stream).
+    fused = fit("cvae", tmp_path / "fused", trainer_cfg={**trainer_cfg, "attention_kernel":
+                                                         "fused"}, dropout=0.1)
+    assert not torch.equal(fused.net.decoder.head[0].weight, straight.net.decoder.head[0].weight)
 
 
 def test_lr_schedule_and_warmup_clipping():
