@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Refresh requirements.lock: every package the README's two commands install (pact and its
-# runtime, dev and robot extras), resolved by pip-tools for CPython 3.11 on Linux x86_64, with torch
-# held at the CPU build 2.13.0. Run it after changing a dependency in pyproject.toml, then
+# runtime, dev, robot and runtimes extras), resolved by pip-tools for CPython 3.11 on Linux
+# x86_64, with torch held at the CPU build 2.13.0. Run it after changing a dependency in pyproject.toml, then
 # `jobs/setup.sh` installs exactly what it wrote (a test checks the .venv against it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,7 +14,7 @@ trap 'rm -rf "$tools"' EXIT
 "$tools/venv/bin/pip" install --quiet pip==26.3.1 pip-tools==7.7.0
 echo "torch==2.13.0" >"$tools/torch.txt"
 "$tools/venv/bin/pip-compile" --quiet --strip-extras --allow-unsafe --no-emit-index-url \
-    --no-emit-find-links --extra dev --extra robot --constraint "$tools/torch.txt" \
+    --no-emit-find-links --extra dev --extra robot --extra runtimes --constraint "$tools/torch.txt" \
     --output-file requirements.lock pyproject.toml
 # pip-compile writes the temporary constraint's path into the header; name the file instead.
 sed -i "s|--constraint=$tools/torch.txt|--constraint=<torch==2.13.0>|" requirements.lock

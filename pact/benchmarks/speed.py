@@ -23,6 +23,7 @@ trained weights, whose activations are not those of a random initialisation.
 from __future__ import annotations
 
 import copy
+import time
 from collections.abc import Callable
 from contextlib import nullcontext
 from typing import Any
@@ -77,6 +78,39 @@ def matmul_peak_gmacs(dtype: torch.dtype, repeats: int, warmup: int) -> float:
     return rows * inner * cols / seconds / 1e9
 
 
+def runtime_matmul_peaks(repeats: int, warmup: int) -> dict[str, float]:
+    """G multiply-adds per second of the roofline matmul (float32) on each graph runtime."""
+    import tempfile
+    from pathlib import Path
+
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    from pact.model.graph import _OnnxRuntimeSession, _OpenVinoSession
+
+    rows, inner, cols = ROOFLINE_SHAPE
+    rng = np.random.default_rng(0)
+    weight = rng.standard_normal((inner, cols)).astype(np.float32)
+    graph = helper.make_graph(
+        [helper.make_node("MatMul", ["a", "b"], ["c"])], "roofline",
+        [helper.make_tensor_value_info("a", TensorProto.FLOAT, [rows, inner])],
+        [helper.make_tensor_value_info("c", TensorProto.FLOAT, [rows, cols])],
+        [numpy_helper.from_array(weight, "b")])
+    # IR version 10 (opset 18): what every supported ONNX Runtime reads
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 18)], ir_version=10)
+    feed = {"a": rng.standard_normal((rows, inner)).astype(np.float32)}
+    threads = torch.get_num_threads()
+    peaks = {}
+    with tempfile.TemporaryDirectory(prefix="pact-roofline-") as tmp:
+        path = Path(tmp) / "matmul.onnx"
+        onnx.save(model, str(path))
+        for name, session in (("float32_onnxruntime", _OnnxRuntimeSession(path, threads)),
+                              ("float32_openvino", _OpenVinoSession(path, threads))):
+            seconds = float(np.median(time_calls(lambda s=session: s(feed), repeats, warmup)))
+            peaks[name] = rows * inner * cols / seconds / 1e9
+    return peaks
+
+
 def _bf16_weights(policy):
     """The policy with its weights stored in bfloat16 (run under autocast, which then casts only
     activations, not every weight at every call)."""
@@ -125,32 +159,54 @@ def bench_speed(policy, observation: dict[str, Any], num_samples: int, repeats: 
     macs = pass_multiply_adds(reference_call)
     baseline = summarise(time_calls(reference_call, repeats, warmup))
     peak = {"float32": matmul_peak_gmacs(torch.float32, repeats, warmup),
-            "bfloat16": matmul_peak_gmacs(torch.bfloat16, repeats, warmup)}
-    achieved = macs / (baseline["median"] / 1e3) / 1e9
+            "bfloat16": matmul_peak_gmacs(torch.bfloat16, repeats, warmup),
+            **runtime_matmul_peaks(repeats, warmup)}
+    machine = max((name for name in peak if name.startswith("float32")), key=peak.get)
+    rate = lambda timing: macs / (timing["median"] / 1e3) / 1e9  # noqa: E731
+    achieved = rate(baseline)
     out: dict[str, Any] = {
         "multiply_adds_g": macs / 1e9,
         "float32": baseline,
         "roofline": {"matmul_shape": list(ROOFLINE_SHAPE), "peak_gmacs_per_s": peak,
+                     "machine_float32_peak": machine,
                      "achieved_gmacs_per_s": achieved,
-                     "roofline_ratio": peak["float32"] / achieved},
+                     "torch_roofline_ratio": peak["float32"] / achieved,
+                     "roofline_ratio": peak[machine] / achieved},
         "tolerance": {"max_abs_dq_rad": MAX_ABS_DQ_RAD, "sigma_rel_error": MAX_SIGMA_REL_ERROR},
         "candidates": {},
     }
     bf16 = lambda: torch.autocast("cpu", dtype=torch.bfloat16)  # noqa: E731
     candidates = {
-        "bf16_autocast": call(policy, bf16),
-        "bf16_weights": call(_bf16_weights(policy), bf16),
-        "int8_dynamic": call(_int8_dynamic(policy)),
+        "bf16_autocast": (lambda: call(policy, bf16), "bfloat16"),
+        "bf16_weights": (lambda: call(_bf16_weights(policy), bf16), "bfloat16"),
+        "int8_dynamic": (lambda: call(_int8_dynamic(policy)), None),
+        "onnxruntime": (lambda: call(_prepared(policy, num_samples, "onnxruntime")), machine),
+        "openvino": (lambda: call(_prepared(policy, num_samples, "openvino")), machine),
+        "openvino_bf16": (lambda: call(_prepared(policy, num_samples, "openvino", "bf16")),
+                          "bfloat16"),
     }
-    for name, run in candidates.items():
+    for name, (make, precision) in candidates.items():
+        started = time.perf_counter()
+        run = make()
+        prepare_s = time.perf_counter() - started
         distance = _distance(run(), reference, policy.denormalize)
         timing = summarise(time_calls(run, repeats, warmup))
         out["candidates"][name] = {
-            **timing, **distance,
-            "achieved_gmacs_per_s": macs / (timing["median"] / 1e3) / 1e9,
+            **timing, **distance, "prepare_s": prepare_s,
+            "achieved_gmacs_per_s": rate(timing),
+            "roofline_ratio": peak[precision] / rate(timing) if precision else None,
             "within_tolerance": bool(distance["max_abs_dq_rad"] <= MAX_ABS_DQ_RAD
                                      and distance["sigma_rel_error"] <= MAX_SIGMA_REL_ERROR)}
     return out
+
+
+def _prepared(policy, num_samples: int, runtime: str, precision: str = "f32"):
+    """The policy on a graph runtime, exported and compiled for M rows."""
+    from pact.model.graph import GraphPolicy
+
+    graph = GraphPolicy(policy, runtime, precision=precision)
+    graph.prepare(num_samples)
+    return graph
 
 
 def bench_speed_size(camera: tuple[int, int], repeats: int, warmup: int, num_samples: int,

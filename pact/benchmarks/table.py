@@ -40,17 +40,22 @@ def goals(sections: dict[str, Any]) -> list[dict[str, Any]]:
     speed = {size: result for size, result in sections.get("speed", {}).items()
              if "error" not in result}
     small = speed.get(GOAL_SIZE)
-    out.append(_goal(f"m10_median_ms/{GOAL_SIZE}",
-                     small["float32"]["median"] if small else None, SMALL_M10_GOAL_MS,
-                     "ms", f"speed.{GOAL_SIZE}.float32"))
+    quickest = fastest_within_tolerance(small, "median") if small else None
+    out.append(_goal(f"m10_median_ms/{GOAL_SIZE}", quickest[1]["median"] if quickest else None,
+                     SMALL_M10_GOAL_MS, "ms",
+                     f"speed.{GOAL_SIZE}.{quickest[0]}" if quickest else f"speed.{GOAL_SIZE}"))
     paper = speed.get("paper")
-    fastest = fastest_within_tolerance(paper) if paper else None
+    fastest = fastest_within_tolerance(paper, "p90") if paper else None
     out.append(_goal("m10_p90_ms/paper", fastest[1]["p90"] if fastest else None,
                      PAPER_M10_P90_GOAL_MS, "ms",
                      f"speed.paper.{fastest[0]}" if fastest else "speed.paper"))
-    out.append(_goal("m10_roofline_ratio/paper",
-                     paper["roofline"]["roofline_ratio"] if paper else None,
-                     ROOFLINE_RATIO_GOAL, "ratio", "speed.paper.roofline"))
+    # the same pass against the machine's float32 peak (the fastest library's matmul)
+    ratio = None
+    if fastest:
+        ratio = (paper["roofline"]["roofline_ratio"] if fastest[0] == "float32"
+                 else fastest[1]["roofline_ratio"])
+    out.append(_goal("m10_roofline_ratio/paper", ratio, ROOFLINE_RATIO_GOAL, "ratio",
+                     f"speed.paper.{fastest[0]}" if fastest else "speed.paper.roofline"))
     control = sections.get("control")
     value = control.get("worst_median_us") if control and "error" not in control else None
     out.append(_goal("control_tick_us", value, CONTROL_TICK_GOAL_US, "us",
@@ -64,13 +69,14 @@ def goals(sections: dict[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
-def fastest_within_tolerance(speed: dict[str, Any]) -> tuple[str, dict[str, Any]]:
-    """(where, timing) of the fastest M = 10 pass within tolerance of float32 (float32 itself
-    counts)."""
+def fastest_within_tolerance(speed: dict[str, Any], statistic: str
+                             ) -> tuple[str, dict[str, Any]]:
+    """(where, timing) of the M = 10 pass within tolerance of float32 (float32 itself counts)
+    with the least ``statistic`` (median or p90)."""
     options = [("float32", speed["float32"])]
     options += [(f"candidates.{name}", c) for name, c in speed["candidates"].items()
                 if c["within_tolerance"]]
-    return min(options, key=lambda option: option[1]["p90"])
+    return min(options, key=lambda option: option[1][statistic])
 
 
 def speed_rows(speed: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
@@ -83,10 +89,13 @@ def speed_rows(speed: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
         roof = result["roofline"]
         rows.append(("speed", f"{size} M=10 float32 ({result['multiply_adds_g']:.3g} G "
                      "multiply-adds)", *_stat(result["float32"])))
-        rows.append(("speed", f"{size} achieved / float32 matmul peak",
-                     f"{roof['achieved_gmacs_per_s']:.3g} / "
-                     f"{roof['peak_gmacs_per_s']['float32']:.3g}",
+        peaks = roof["peak_gmacs_per_s"]
+        machine = roof.get("machine_float32_peak", "float32")
+        rows.append(("speed", f"{size} achieved / machine float32 matmul peak ({machine})",
+                     f"{roof['achieved_gmacs_per_s']:.3g} / {peaks[machine]:.3g}",
                      f"x{roof['roofline_ratio']:.2f}", "GMAC/s"))
+        rows.append(("speed", f"{size} matmul peaks: " + ", ".join(
+            f"{name} {value:.3g}" for name, value in peaks.items()), "", "", "GMAC/s"))
         for name, c in result["candidates"].items():
             rows.append(("speed", f"{size} {name} (max |dq| {c['max_abs_dq_rad']:.1e} rad, "
                          f"sigma {c['sigma_rel_error']:.1%})"

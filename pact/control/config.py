@@ -21,6 +21,8 @@ from pact.control.signals import ALPHA_MAPS, SIGNAL_KINDS
 
 CONTROLLER_KINDS = ("adaptive", "fixed")
 EXECUTE_MODES = ("sample", "prior_mean")  # controller.execute: the chunk that drives the robot
+# controller.inference_runtime: the runtimes pact.model.graph can run the sampling pass on.
+INFERENCE_RUNTIMES = ("torch", "onnxruntime", "openvino")
 # FR3 joint torque limits (N m), J1..J7: an external torque estimate beyond them is a sensor fault.
 FR3_TORQUE_LIMITS = (87, 87, 87, 87, 12, 12, 12)
 
@@ -175,6 +177,9 @@ class ControllerConfig:
             ``prior_mean`` (decoded at z = mu_p, one extra decoder row; all M samples still drive
             the signal; issue 15's test of execution noise). Same for a deterministic policy.
         inference_every: observation steps between inference events (paper: 4, 7.5 Hz).
+        inference_runtime: what runs the policy's sampling pass: ``torch`` (the paper's
+            PyTorch) or an exported float32 graph on ``onnxruntime`` / ``openvino``
+            (pact/model/graph.py; the same latents, chunks within about 1e-6 rad; issue 31).
         dispatch_every: steps per dispatched segment of ensembled targets (paper: 12, 400 ms).
         rates: the loop's clocks (RatesConfig).
         ensemble: temporal ensembling (EnsembleConfig).
@@ -196,6 +201,7 @@ class ControllerConfig:
     num_samples: int = paper.NUM_SAMPLES
     execute: str = "sample"
     inference_every: int = paper.INFERENCE_EVERY
+    inference_runtime: str = "torch"
     dispatch_every: int = paper.DISPATCH_EVERY
     rates: RatesConfig = field(default_factory=RatesConfig)
     ensemble: EnsembleConfig = field(default_factory=EnsembleConfig)
@@ -226,6 +232,9 @@ class ControllerConfig:
             _fail("hysteresis_low", self.hysteresis_low, "must be in [0, 1)")
         if self.execute not in EXECUTE_MODES:
             _fail("execute", self.execute, f"expected one of {EXECUTE_MODES}")
+        if self.inference_runtime not in INFERENCE_RUNTIMES:
+            _fail("inference_runtime", self.inference_runtime,
+                  f"expected one of {INFERENCE_RUNTIMES}")
         for key in ("num_samples", "inference_every", "dispatch_every"):
             if getattr(self, key) < 1:
                 _fail(key, getattr(self, key), "must be >= 1")

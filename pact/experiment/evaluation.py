@@ -75,7 +75,12 @@ def _init_worker(settings: dict[str, Any]) -> None:
     if settings["policy_path"] is not None:
         from pact.model import load_policy
 
-        _WORKER["policy"] = load_policy(settings["policy_path"])
+        controller = settings["controller"]
+        runtime = str(controller.get("inference_runtime", "torch"))
+        policy = load_policy(settings["policy_path"], runtime=runtime)
+        if runtime != "torch":  # compiled before the first trial, not inside it
+            policy.prepare(int(controller["num_samples"]), controller["execute"] == "prior_mean")
+        _WORKER["policy"] = policy
 
 
 def _run_one(job: dict[str, Any]) -> tuple[TrialResult, dict[str, np.ndarray]]:
@@ -139,7 +144,10 @@ def _policy_fingerprint(settings: dict[str, Any]) -> Any:
 
 def eval_hash(settings: dict[str, Any]) -> str:
     """What decides the trials' outcomes (the trial seeds are checked per trial)."""
-    return config_hash(settings["sim"], settings["human"], settings["controller"],
+    controller = dict(settings["controller"])
+    if controller.get("inference_runtime") == "torch":  # hashes as before the option existed
+        controller.pop("inference_runtime")
+    return config_hash(settings["sim"], settings["human"], controller,
                        settings["faults"], settings["calibration"], settings["delay_by_latency"],
                        settings.get("inference_latency_s"),
                        _policy_fingerprint(settings), settings["gains"], settings["policy"],

@@ -33,7 +33,8 @@ def uniform_dropout(x: torch.Tensor, p: float) -> torch.Tensor:
 def explicit_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor,
                        additive_mask: torch.Tensor | None = None, dropout_p: float = 0.0
                        ) -> torch.Tensor:
-    """q (B, h, L, d_h), k, v (B, h, S, d_h), mask broadcastable to (B, h, L, S) -> (B, h, L, d_h)."""
+    """q (B, h, L, d_h), k and v (B, h, S, d_h), a mask broadcast to (B, h, L, S) -> (B, h, L,
+    d_h)."""
     scores = (q * q.shape[-1] ** -0.5) @ k.transpose(-2, -1)
     if additive_mask is not None:
         scores = scores + additive_mask

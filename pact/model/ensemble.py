@@ -47,6 +47,16 @@ class EnsemblePolicy:
         self.stats = first.stats
         self.chunk_size = first.chunk_size
 
+    def with_runtime(self, runtime: str) -> EnsemblePolicy:
+        """The ensemble with every member's ``sample`` on ``runtime`` (pact.model.graph)."""
+        return EnsemblePolicy([m.with_runtime(runtime) for m in self.members])
+
+    def prepare(self, num_samples: int, prior_mean_first: bool = False) -> None:
+        """Compile every member's graph ahead of the first ``sample`` (runtime members)."""
+        for member in self.members:
+            if hasattr(member, "prepare"):
+                member.prepare(1)
+
     def sample(self, image: np.ndarray, torque: np.ndarray, num_samples: int | None = None,
                generator: torch.Generator | None = None,
                joint_position: np.ndarray | None = None,

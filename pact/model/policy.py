@@ -17,6 +17,7 @@ import os
 import shutil
 import sys
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -71,8 +72,21 @@ def save_policy(net: PolicyNet, stats: NormStats, out_dir: str | Path) -> Path:
     return out_dir
 
 
-def load_policy(path: str | Path, device: str | torch.device = "cpu") -> Policy:
-    """Load an exported policy directory (see the module docstring)."""
+def load_policy(path: str | Path, device: str | torch.device = "cpu", runtime: str = "torch"
+                ) -> Policy:
+    """Load an exported policy directory (see the module docstring).
+
+    runtime: torch, or onnxruntime / openvino: ``sample`` then runs as an exported float32
+    graph on that runtime (pact.model.graph.GraphPolicy; CPU only).
+    """
+    if runtime != "torch":
+        from pact.model.graph import RUNTIMES
+
+        if runtime not in RUNTIMES:
+            raise ValueError(f"inference runtime {runtime!r}: expected one of {RUNTIMES}")
+        if torch.device(device).type != "cpu":
+            raise ValueError(f"inference runtime {runtime!r} runs on the CPU, not {device}")
+        return load_policy(path, device, "torch").with_runtime(runtime)
     from safetensors import SafetensorError
     from safetensors.torch import load_file
 
@@ -144,6 +158,20 @@ def keep_freed_heap() -> bool:
     return applied
 
 
+@dataclass
+class SamplingInputs:
+    """One observation as the network reads it: image (1, 3, S, S) in [0, 1], torque (1, 7)
+    z-scored, noise (1, rows, d_z) (None for the deterministic policy), the optional tokens' (1, 7)
+    inputs (None when off), and rows = M (+ 1 with the prior-mean chunk first)."""
+
+    image: torch.Tensor
+    torque: torch.Tensor
+    noise: torch.Tensor | None
+    joint_position: torch.Tensor | None
+    torque_change: torch.Tensor | None
+    rows: int
+
+
 class Policy:
     """A trained policy on raw observations; all chunks it returns are in normalised units."""
 
@@ -158,6 +186,12 @@ class Policy:
     @property
     def is_stochastic(self) -> bool:
         return self.config.is_cvae
+
+    def with_runtime(self, runtime: str):
+        """This policy with ``sample`` on ``runtime`` (pact.model.graph)."""
+        from pact.model.graph import GraphPolicy
+
+        return GraphPolicy(self, runtime)
 
     @property
     def chunk_size(self) -> int:
@@ -215,6 +249,20 @@ class Policy:
         ``prior_mean_first`` (controller.execute=prior_mean) prepends the chunk decoded at
         z = mu_p -> (M + 1, K+1, d_a); the M samples use the same generator draws as without it.
         """
+        inputs = self.sampling_inputs(image, torque, num_samples, generator, joint_position,
+                                      prior_mean_first, torque_change)
+        with torch.inference_mode():
+            context = self.net.encode(inputs.image, inputs.torque, 0.0, inputs.joint_position,
+                                      inputs.torque_change)
+            chunks = self.net.sample_chunks(context, inputs.rows, noise=inputs.noise)[0]
+        return chunks.float().cpu().numpy()
+
+    def sampling_inputs(self, image: np.ndarray, torque: np.ndarray, num_samples: int,
+                        generator: torch.Generator | None, joint_position: np.ndarray | None,
+                        prior_mean_first: bool, torque_change: np.ndarray | None
+                        ) -> SamplingInputs:
+        """``sample``'s arguments as the network's tensors, its noise drawn from ``generator``
+        (shared with pact.model.graph's runtimes, which draw exactly the same)."""
         if num_samples < 1:
             raise ValueError(f"num_samples must be >= 1, got {num_samples}")
         torque = np.asarray(torque)
@@ -222,9 +270,6 @@ class Policy:
             raise ValueError(f"expected torque ({self.config.torque_dim},), got {torque.shape}")
         with torch.inference_mode():
             image_t, torque_t = self.preprocess(image[None], torque[None])
-            context = self.net.encode(image_t, torque_t, 0.0,
-                                      self.joint_position_tensor(joint_position),
-                                      self.torque_change_tensor(torque_change))
             noise = None
             rows = num_samples + int(prior_mean_first)
             if self.is_stochastic:
@@ -232,8 +277,9 @@ class Policy:
                 if prior_mean_first:  # eps = 0: z = mu_p
                     noise = torch.cat([torch.zeros_like(noise[:, :1]), noise], dim=1)
                 noise = noise.to(self.device)
-            chunks = self.net.sample_chunks(context, rows, noise=noise)[0]
-        return chunks.float().cpu().numpy()
+            return SamplingInputs(image_t, torque_t, noise,
+                                  self.joint_position_tensor(joint_position),
+                                  self.torque_change_tensor(torque_change), rows)
 
     def denormalize(self, chunk: np.ndarray) -> np.ndarray:
         """(..., d_a) normalised actions -> joint targets in rad."""

@@ -128,7 +128,8 @@ def run(cfg: DictConfig) -> Path:
     policy = RemotePolicy(policy_path, int(controller["num_samples"]), int(cfg.seed),
                           bridge.inference_timeout_s,
                           prior_mean_first=controller["execute"] == "prior_mean",
-                          extra_latency_s=bridge.policy_extra_latency_s)
+                          extra_latency_s=bridge.policy_extra_latency_s,
+                          runtime=str(controller.get("inference_runtime", "torch")))
 
     def end_reason() -> tuple[str, str] | None:
         if stops.count:

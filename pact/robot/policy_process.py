@@ -101,11 +101,12 @@ class RemotePolicy:
 
     def __init__(self, policy_dir: str | Path, num_samples: int, seed: int,
                  timeout_s: float, start_timeout_s: float = 180.0,
-                 prior_mean_first: bool = False, extra_latency_s: float = 0.0) -> None:
+                 prior_mean_first: bool = False, extra_latency_s: float = 0.0,
+                 runtime: str = "torch") -> None:
         self.timeout_s = float(timeout_s)
         command = [sys.executable, "-m", "pact.robot.policy_process", str(policy_dir),
                    str(int(num_samples)), str(int(seed)), str(int(prior_mean_first)),
-                   repr(float(extra_latency_s))]
+                   repr(float(extra_latency_s)), str(runtime)]
         # process_group=0: a terminal's Ctrl-C reaches the bridge, not the worker
         self.process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                         process_group=0)
@@ -230,14 +231,17 @@ def main(argv: list[str]) -> None:
     policy_dir, num_samples, seed = argv[0], int(argv[1]), int(argv[2])
     prior_mean_first = len(argv) > 3 and argv[3] == "1"  # controller.execute=prior_mean
     extra_latency_s = float(argv[4]) if len(argv) > 4 else 0.0  # a rehearsal's slow policy
+    runtime = argv[5] if len(argv) > 5 else "torch"  # controller.inference_runtime
     import torch
 
     from pact.model import load_policy
 
     torch.set_num_threads(1)  # measured: one thread beats two on small shared CPUs
     try:
-        policy = load_policy(policy_dir)
-    except (OSError, ValueError) as err:
+        policy = load_policy(policy_dir, runtime=runtime)
+        if runtime != "torch":  # exported and compiled before "ready", not at the first request
+            policy.prepare(num_samples, prior_mean_first)
+    except (OSError, ValueError, ImportError) as err:
         _write(out, f"cannot load the policy: {err}")
         return
     generator = torch.Generator().manual_seed(seed)

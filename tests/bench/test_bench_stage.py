@@ -80,7 +80,8 @@ def test_smoke_bench_writes_every_field(tmp_path: Path) -> None:
         _check_summary(training["seconds_per_step"], f"training.{size}")
         assert _positive(training["samples_per_s"]) and _positive(training["peak_rss_mb"])
         assert training["batch_size"] >= 1
-        assert set(training["candidates"]) == {"bf16_mixed", "no_dropout"}
+        assert set(training["candidates"]) == {"bf16_mixed", "explicit_attention",
+                                               "bf16_mixed_explicit_attention", "no_dropout"}
         for name, step in training["candidates"].items():
             _check_summary(step, f"training.{size}.candidates.{name}")
     assert "1" in sections["inference"]["smoke"]["thread_sweep_batched"]  # the run's own size
@@ -91,14 +92,29 @@ def test_smoke_bench_writes_every_field(tmp_path: Path) -> None:
         assert _positive(speed["multiply_adds_g"])
         _check_summary(speed["float32"], f"speed.{size}.float32")
         roof = speed["roofline"]
-        assert _positive(roof["peak_gmacs_per_s"]["float32"]) and _positive(roof["roofline_ratio"])
-        assert roof["roofline_ratio"] == pytest.approx(
-            roof["peak_gmacs_per_s"]["float32"] / roof["achieved_gmacs_per_s"])
-        assert set(speed["candidates"]) == {"bf16_autocast", "bf16_weights", "int8_dynamic"}
+        peaks = roof["peak_gmacs_per_s"]
+        assert set(peaks) == {"float32", "bfloat16", "float32_onnxruntime", "float32_openvino"}
+        assert all(_positive(v) for v in peaks.values()) and _positive(roof["roofline_ratio"])
+        # the machine's peak is the fastest float32 matmul of the three libraries
+        machine = roof["machine_float32_peak"]
+        assert peaks[machine] == max(v for k, v in peaks.items() if k.startswith("float32"))
+        assert roof["roofline_ratio"] == pytest.approx(peaks[machine]
+                                                       / roof["achieved_gmacs_per_s"])
+        assert roof["torch_roofline_ratio"] == pytest.approx(peaks["float32"]
+                                                             / roof["achieved_gmacs_per_s"])
+        assert set(speed["candidates"]) == {"bf16_autocast", "bf16_weights", "int8_dynamic",
+                                            "onnxruntime", "openvino", "openvino_bf16"}
         for name, candidate in speed["candidates"].items():
             _check_summary(candidate, f"speed.{size}.{name}")
-            # a lower precision moves the chunks, and the flag follows the stated tolerance
-            assert candidate["max_abs_dq_rad"] > 0
+            assert candidate["prepare_s"] >= 0
+            # a float32 graph on another runtime stays within rounding of torch; a lower
+            # precision moves the chunks; the flag follows the stated tolerance
+            if name in ("onnxruntime", "openvino"):
+                assert candidate["max_abs_dq_rad"] < 1e-4 and candidate["within_tolerance"]
+                assert candidate["roofline_ratio"] == pytest.approx(
+                    peaks[machine] / candidate["achieved_gmacs_per_s"])
+            else:
+                assert candidate["max_abs_dq_rad"] > 0
             assert candidate["within_tolerance"] == (
                 candidate["max_abs_dq_rad"] <= speed["tolerance"]["max_abs_dq_rad"]
                 and candidate["sigma_rel_error"] <= speed["tolerance"]["sigma_rel_error"])
@@ -133,8 +149,13 @@ def test_smoke_bench_writes_every_field(tmp_path: Path) -> None:
     paper_goals = {"m10_p90_ms/paper", "m10_roofline_ratio/paper"}  # paper size not benched
     assert all(names[n]["met"] is None for n in paper_goals)
     assert all(isinstance(g["met"], bool) for n, g in names.items() if n not in paper_goals)
-    assert (names["m10_median_ms/small"]["value"]
-            == sections["speed"]["small"]["float32"]["median"])
+    small = sections["speed"]["small"]
+    where = names["m10_median_ms/small"]["where"].removeprefix("speed.small.")
+    quickest = small["float32"] if where == "float32" else small["candidates"][
+        where.removeprefix("candidates.")]
+    assert names["m10_median_ms/small"]["value"] == quickest["median"]
+    assert quickest["median"] == min([small["float32"]["median"]] + [
+        c["median"] for c in small["candidates"].values() if c["within_tolerance"]])
 
 
 def test_sections_subset_runs_only_those(tmp_path: Path) -> None:
@@ -199,8 +220,9 @@ def test_goals_met_and_missed() -> None:
 
     def speed(float32: float, candidate_p90: float, within: bool, ratio: float) -> dict:
         return {"float32": {"median": float32, "p90": float32},
-                "candidates": {"int8_dynamic": {"p90": candidate_p90,
-                                                "within_tolerance": within}},
+                "candidates": {"int8_dynamic": {"median": candidate_p90, "p90": candidate_p90,
+                                                "within_tolerance": within,
+                                                "roofline_ratio": 1.6}},
                 "roofline": {"roofline_ratio": ratio}}
 
     sections = {"inference": {"small": inference(40.0, 100.0), "smoke": inference(2.0, 10.0)},
@@ -210,12 +232,21 @@ def test_goals_met_and_missed() -> None:
     found = {g["name"]: g for g in goals(sections)}
     assert {name: g["met"] for name, g in found.items()} == {
         "batched_over_sequential/small": False, "batched_over_sequential/smoke": True,
-        "m10_median_ms/small": False, "m10_p90_ms/paper": False,
+        "m10_median_ms/small": True, "m10_p90_ms/paper": False,
         "m10_roofline_ratio/paper": True, "control_tick_us": True}
+    assert found["m10_median_ms/small"]["value"] == 10.0  # its candidate is within tolerance
     # a candidate out of tolerance never counts, however fast
     assert found["m10_p90_ms/paper"]["value"] == 290.0
     sections["speed"]["paper"]["candidates"]["int8_dynamic"]["within_tolerance"] = True
-    assert {g["name"]: g for g in goals(sections)}["m10_p90_ms/paper"]["value"] == 100.0
+    found = {g["name"]: g for g in goals(sections)}
+    assert found["m10_p90_ms/paper"]["value"] == 100.0
+    # the roofline goal follows the pass the latency goal counts (here 1.6 > 1.5: missed)
+    assert found["m10_roofline_ratio/paper"]["value"] == 1.6
+    assert found["m10_roofline_ratio/paper"]["met"] is False
+    # the small goal counts the fastest pass within tolerance too
+    sections["speed"]["small"]["candidates"]["int8_dynamic"]["within_tolerance"] = False
+    small = {g["name"]: g for g in goals(sections)}["m10_median_ms/small"]
+    assert small["value"] == 25.0 and small["met"] is False
     assert {g["name"]: g["met"] for g in goals({})} == {
         "m10_median_ms/small": None, "m10_p90_ms/paper": None, "m10_roofline_ratio/paper": None,
         "control_tick_us": None}

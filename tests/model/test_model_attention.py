@@ -5,14 +5,18 @@ from __future__ import annotations
 
 import pytest
 import torch
+from model_test_utils import random_batch, tiny_config
 from torch import nn
 
 from pact.model import vit
-from pact.model.attention import (ExplicitMultiheadAttention, UniformMaskDropout,
-                                  explicit_attention, uniform_dropout, use_explicit_attention)
+from pact.model.attention import (
+    ExplicitMultiheadAttention,
+    UniformMaskDropout,
+    explicit_attention,
+    uniform_dropout,
+    use_explicit_attention,
+)
 from pact.model.policy_net import PolicyNet
-
-from model_test_utils import random_batch, tiny_config
 
 
 def _mha(dropout: float = 0.1) -> nn.MultiheadAttention:

@@ -92,6 +92,25 @@ def test_policy_answers_are_polled_never_awaited(tmp_path):
         remote.close()
 
 
+def test_policy_process_runs_the_graph_runtime_it_is_given(tmp_path):
+    import torch
+
+    from pact.model import load_policy
+    from pact.robot.policy_process import RemotePolicy
+
+    policy_dir = make_tiny_policy(tmp_path / "policy")
+    image, torque = np.full((48, 64, 3), 128, np.uint8), np.zeros(7)
+    # compiled before "ready" (controller.inference_runtime): the first answer is not an export
+    remote = RemotePolicy(policy_dir, num_samples=4, seed=0, timeout_s=5.0, runtime="openvino")
+    try:
+        chunks = remote.sample(image, torque)
+    finally:
+        remote.close()
+    expected = load_policy(policy_dir).sample(image, torque, 4,
+                                              generator=torch.Generator().manual_seed(0))
+    np.testing.assert_allclose(chunks, expected, rtol=0, atol=1e-5)
+
+
 def test_dead_or_slow_policy_process_is_a_fault_not_a_hang(tmp_path):
     from pact.robot.policy_process import PolicyUnavailable, RemotePolicy
 

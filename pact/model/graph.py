@@ -1,0 +1,200 @@
+"""The M = 10 sampling pass as an exported graph, run by ONNX Runtime or OpenVINO (issue 31).
+
+``load_policy(dir, runtime="openvino")`` returns a :class:`GraphPolicy`: the same policy, whose
+``sample`` runs encoder + prior + the M batched decoder passes as one ONNX graph (exported with
+``torch.onnx.export``, dynamo) on another runtime, in float32. Everything else (preprocessing,
+the noise drawn from the caller's generator, every other method) is the torch
+:class:`~pact.model.policy.Policy`'s, so both draw the same latents and differ only by float32
+rounding (max |dq| about 1e-6 rad, docs/results/speed.md).
+
+Why: on the 2-core AMD EPYC the bench runs on, torch's float32 matmul (MKL) reaches 49 GMAC/s
+a core while oneDNN (OpenVINO) and MLAS (ONNX Runtime) reach about 105-109 on the same shape:
+MKL takes its AVX2 path on AMD CPUs. The runtimes need the ``runtimes`` extra (in the lock).
+
+The graph is exported once per row count (M, or M + 1 with the prior-mean chunk first) into a
+temporary directory, compiled, and the file removed: the policy directory is never written.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+import tempfile
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from pact.control.config import INFERENCE_RUNTIMES as RUNTIMES
+
+# OpenVINO's own precision hint; bf16 is measured by the bench but no policy runtime of its own
+# (it moves the chunks by 7-10 mrad, past the issue's 1e-3 rad tolerance).
+OPENVINO_PRECISIONS = ("f32", "bf16")
+ONNX_OPSET = 18
+
+
+class SamplingGraph(nn.Module):
+    """(image (1, 3, S, S), torque (1, 7)[, noise (1, R, d_z)][, joint_position (1, 7)]
+    [, torque_change (1, 7)]) -> chunks (1, R, K+1, d_a); the deterministic policy's (1, K+1,
+    d_a). Inputs are present exactly when the policy reads them (``input_names``)."""
+
+    def __init__(self, net: nn.Module):
+        super().__init__()
+        self.net = net
+        config = net.config
+        self.input_names = (["image", "torque"] + (["noise"] if config.is_cvae else [])
+                            + (["joint_position"] if config.joint_position_token else [])
+                            + (["torque_change"] if config.torque_change_token else []))
+
+    def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
+        named = dict(zip(self.input_names, inputs))
+        context = self.net.encode(named["image"], named["torque"], 0.0,
+                                  named.get("joint_position"), named.get("torque_change"))
+        if not self.net.is_cvae:
+            return self.net.decode(context)
+        noise = named["noise"]
+        return self.net.sample_chunks(context, noise.shape[1], noise=noise)
+
+
+def graph_inputs(graph: SamplingGraph, inputs) -> dict[str, np.ndarray]:
+    """A :class:`~pact.model.policy.SamplingInputs` -> {input name: float32 array}."""
+    return {name: getattr(inputs, name).detach().cpu().numpy().astype(np.float32)
+            for name in graph.input_names}
+
+
+def export_onnx(policy, rows: int, path: Path) -> SamplingGraph:
+    """Write ``policy``'s sampling pass for ``rows`` latents to ``path`` (ONNX, opset 18)."""
+    graph = SamplingGraph(policy.net).eval()
+    config = policy.config
+    size = config.image_size
+    example = {"image": torch.rand(1, 3, size, size), "torque": torch.zeros(1, config.torque_dim),
+               "noise": torch.zeros(1, rows, config.latent_dim),
+               "joint_position": torch.zeros(1, config.action_dim),
+               "torque_change": torch.zeros(1, config.torque_dim)}
+    args = tuple(example[name] for name in graph.input_names)
+    # The exporter reports its progress on stdout and warns about torch internals: neither is
+    # the caller's business (the robot's policy process keeps stdout for its wire).
+    with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()), torch.no_grad(), \
+            _quiet_loggers("torch.onnx", "onnxscript", "onnx_ir"):
+        warnings.simplefilter("ignore")
+        torch.onnx.export(graph, args, str(path), dynamo=True, opset_version=ONNX_OPSET,
+                          input_names=graph.input_names, output_names=["chunks"],
+                          verbose=False)
+    return graph
+
+
+@contextlib.contextmanager
+def _quiet_loggers(*names: str):
+    loggers = [logging.getLogger(name) for name in names]
+    levels = [logger.level for logger in loggers]
+    for logger in loggers:
+        logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        for logger, level in zip(loggers, levels):
+            logger.setLevel(level)
+
+
+def _missing(runtime: str, module: str) -> ImportError:
+    return ImportError(f"inference runtime {runtime!r} needs the {module} package "
+                       "(pip install 'pact[runtimes]'; jobs/setup.sh installs it)")
+
+
+class _OnnxRuntimeSession:
+    def __init__(self, path: Path, threads: int):
+        try:
+            import onnxruntime
+        except ImportError:
+            raise _missing("onnxruntime", "onnxruntime") from None
+        options = onnxruntime.SessionOptions()
+        options.intra_op_num_threads = threads
+        options.inter_op_num_threads = 1
+        options.log_severity_level = 3  # errors only
+        self.session = onnxruntime.InferenceSession(str(path), options,
+                                                    providers=["CPUExecutionProvider"])
+
+    def __call__(self, feed: dict[str, np.ndarray]) -> np.ndarray:
+        return self.session.run(None, feed)[0]
+
+
+class _OpenVinoSession:
+    def __init__(self, path: Path, threads: int, precision: str = "f32"):
+        try:
+            import openvino
+        except ImportError:
+            raise _missing("openvino", "openvino") from None
+        if precision not in OPENVINO_PRECISIONS:
+            raise ValueError(f"openvino precision {precision!r}: expected one of "
+                             f"{OPENVINO_PRECISIONS}")
+        compiled = openvino.Core().compile_model(str(path), "CPU", {
+            "INFERENCE_NUM_THREADS": threads, "INFERENCE_PRECISION_HINT": precision,
+            "PERFORMANCE_HINT": "LATENCY"})
+        self.output = compiled.outputs[0]
+        self.request = compiled.create_infer_request()
+
+    def __call__(self, feed: dict[str, np.ndarray]) -> np.ndarray:
+        return np.asarray(self.request.infer(feed)[self.output])
+
+
+def compile_graph(policy, rows: int, runtime: str, threads: int, precision: str = "f32"):
+    """(the SamplingGraph, a session: {name: array} -> chunks) for ``rows`` latents."""
+    if runtime not in RUNTIMES[1:]:
+        raise ValueError(f"inference runtime {runtime!r}: expected one of {RUNTIMES}")
+    with tempfile.TemporaryDirectory(prefix="pact-graph-") as tmp:
+        path = Path(tmp) / "sampling.onnx"
+        graph = export_onnx(policy, rows, path)
+        if runtime == "onnxruntime":
+            if precision != "f32":
+                raise ValueError("onnxruntime runs the graph in f32 only")
+            return graph, _OnnxRuntimeSession(path, threads)
+        return graph, _OpenVinoSession(path, threads, precision)
+
+
+class GraphPolicy:
+    """A :class:`~pact.model.policy.Policy` whose ``sample`` runs on ``runtime``.
+
+    threads: the runtime's intra-op threads (None: torch's current setting, which the eval
+    workers and the robot's policy process set to 1).
+    """
+
+    def __init__(self, policy, runtime: str, threads: int | None = None,
+                 precision: str = "f32"):
+        if runtime not in RUNTIMES[1:]:
+            raise ValueError(f"inference runtime {runtime!r}: expected one of {RUNTIMES}")
+        self.policy = policy
+        self.runtime = runtime
+        self.precision = precision
+        self.threads = int(threads or torch.get_num_threads())
+        self._compiled: dict[int, tuple[SamplingGraph, Any]] = {}
+
+    def __getattr__(self, name: str) -> Any:  # everything but sample is the torch policy's
+        return getattr(self.__dict__["policy"], name)
+
+    def compiled(self, rows: int) -> tuple[SamplingGraph, Any]:
+        if rows not in self._compiled:
+            self._compiled[rows] = compile_graph(self.policy, rows, self.runtime, self.threads,
+                                                 self.precision)
+        return self._compiled[rows]
+
+    def prepare(self, num_samples: int, prior_mean_first: bool = False) -> None:
+        """Export and compile ahead of the first ``sample`` (seconds; minutes at paper size)."""
+        self.compiled(num_samples + int(prior_mean_first) if self.policy.is_stochastic else 1)
+
+    def sample(self, image: np.ndarray, torque: np.ndarray, num_samples: int = 10,
+               generator: torch.Generator | None = None,
+               joint_position: np.ndarray | None = None, prior_mean_first: bool = False,
+               torque_change: np.ndarray | None = None) -> np.ndarray:
+        """``Policy.sample``'s contract: -> (M[+1], K+1, d_a) normalised chunks."""
+        inputs = self.policy.sampling_inputs(image, torque, num_samples, generator,
+                                             joint_position, prior_mean_first, torque_change)
+        rows = inputs.rows if self.policy.is_stochastic else 1
+        graph, session = self.compiled(rows)
+        chunks = session(graph_inputs(graph, inputs))
+        if not self.policy.is_stochastic:  # (1, K+1, d_a): one chunk, repeated as torch does
+            return np.repeat(chunks, inputs.rows, axis=0).astype(np.float32)
+        return chunks[0].astype(np.float32)
