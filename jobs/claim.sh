@@ -4,7 +4,8 @@
 # calibration): every condition on v3's default partner and two of its populations, 15 trials per
 # direction each (180 seed-paired trials per condition), in one Hydra multirun, aggregated with
 # paired tests against Proposed (sweep.md, sweep.json with by_condition and
-# measures_by_condition, the Fig. 5 plot) under <output_dir>/report/sweep_claim_<harness>[_<reflex>]/.
+# measures_by_condition, the Fig. 5 plot) under
+# <output_dir>/report/sweep_claim_<harness>[_<reflex>][_<tag>]/.
 #
 #   jobs/claim.sh                                   # the claim: 6 conditions x 3 populations
 #   REFLEX=libfranka_example POPULATIONS=v3 jobs/claim.sh
@@ -14,6 +15,9 @@
 #                                                   # the measures on harness v2 (after
 #                                                   # `jobs/quickstart.sh harness=v2`)
 #   jobs/claim.sh eval.trials_per_direction=5       # extra arguments: Hydra overrides for all
+#   TAG=openvino POPULATIONS=v3 jobs/claim.sh controller.inference_runtime=openvino
+#                                                   # a variant in a sweep of its own
+#                                                   # (claim_<harness>[_<reflex>]_<tag>)
 #
 # Each job writes to <sweep dir>/<population>/<condition>/ and skips trials already done under
 # the same config hash, so an interrupted claim resumes.
@@ -22,7 +26,8 @@ HARNESS="${HARNESS:-v3}"
 CONDITIONS="${CONDITIONS:-proposed,ablation,factr,oracle,fixed_low,fixed_high}"
 POPULATIONS="${POPULATIONS:-v3,v3_impatient,v3_patient}"
 REFLEX="${REFLEX:-}"
+TAG="${TAG:-}"
 common=(preset=small "harness=$HARNESS" eval.trials_per_direction=15 "${last_round[@]}"
         ${REFLEX:++reflex=$REFLEX} "$@")
-run_sweep "\${paths.output_dir}/multirun/claim_$HARNESS${REFLEX:+_$REFLEX}" proposed \
+run_sweep "\${paths.output_dir}/multirun/claim_$HARNESS${REFLEX:+_$REFLEX}${TAG:+_$TAG}" proposed \
   "$POPULATIONS" "$CONDITIONS" "${common[@]}"
