@@ -366,6 +366,9 @@ class ReportConfig:
     Args:
         sweep: a multirun directory to aggregate instead of the pipeline's outputs (null: none).
         reference: the sweep's condition (+exp) every run is paired against (McNemar).
+        paired_with: another sweep directory of the same jobs (a variant: another setting of the
+            same populations and conditions); each run is also paired with its namesake there
+            (null: none).
         video: render one video per condition and direction.
         video_stride: every n-th 30 Hz step goes into the video.
         video_height: video frame height (pixels).
@@ -378,6 +381,7 @@ class ReportConfig:
 
     sweep: str | None = None
     reference: str = "proposed_closed_loop"
+    paired_with: str | None = None
     video: bool = True
     video_stride: int = 1
     video_height: int = 240

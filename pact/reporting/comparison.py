@@ -47,6 +47,26 @@ def paired_tests(runs: list, swept: list[str], reference: str) -> dict[str, dict
     return tests
 
 
+def paired_with_sweep(runs: list, others: list) -> dict[str, dict[str, Any]]:
+    """{run name: that run against its namesake in another sweep of the same jobs (a variant:
+    the same population and condition, another setting), trial for trial by partner seed}."""
+    by_name = {o.name: o for o in others if o.run is not None}
+    out = {}
+    for run in runs:
+        other = by_name.get(run.name)
+        if other is None:
+            continue
+        only_other, only_this, pairs = paired_discordance(other.run.trials, run.run.trials)
+        out[run.name] = {"successes": run.summary.total.successes,
+                         "trials": run.summary.total.trials,
+                         "other_successes": other.summary.total.successes,
+                         "other_trials": other.summary.total.trials,
+                         "only_other": only_other, "only_this": only_this, "pairs": pairs,
+                         "p": mcnemar_exact(only_other, only_this),
+                         "other_median_inference_ms": median_inference_ms(other)}
+    return out
+
+
 def pooled_by_condition(runs: list, tests: dict[str, dict[str, Any]]
                         ) -> dict[str, dict[str, Any]]:
     """{condition: successes, trials, rate, wilson95, and the paired test pooled over its runs}.

@@ -161,6 +161,8 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
         conditions.setdefault(comparison.condition_of(r), []).append(r.run)
     conditions = {c: runs for c, runs in conditions.items() if runs}
     fig5 = plot_fig5(fig5_bands(conditions), out_dir / "sweep_fig5.png")
+    paired_with = OmegaConf.select(cfg, "report.paired_with", default=None)
+    variant = _paired_with(done, paired_with) if paired_with else None
 
     text = [f"# Sweep report: `{sweep_dir}`", "",
             f"{len(done)} of {len(runs)} jobs have results.", ""]
@@ -182,6 +184,7 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
                 f"{', '.join(others) or 'settings'}, trial for trial by partner seed (exact "
                 "McNemar on the discordant pairs).", ""] if tests else []),
              *(_measures_text(measures, reference) if measures else []),
+             *(_paired_with_text(variant, paired_with) if variant else []),
              *([f"![Fig. 5 over trials: |tau_ext| at joints 2, 4, 6]({fig5.name})", ""]
                if fig5 else []),
              f"commit `{git_commit()}`", ""]
@@ -204,11 +207,36 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
                  for r in done],
         "by_condition": pooled,
         "measures_by_condition": measures,
+        **({"paired_with": {"sweep_dir": str(paired_with), "runs": variant}} if variant else {}),
         "failed": failed,
         "commit": git_commit(),
     })
     _log_sweep(cfg, sweep_dir.name, columns, rows, plot_path)
     return report_path
+
+
+def _paired_with(done: list[SweepRun], paired_with: str) -> dict[str, dict[str, Any]]:
+    other_dir = Path(str(paired_with)).expanduser().resolve()
+    if not other_dir.is_dir():
+        raise PactError(f"report.paired_with={str(paired_with)!r}: no such directory")
+    pairs = comparison.paired_with_sweep(done, find_sweep_runs(other_dir))
+    if not pairs:
+        raise PactError(f"report.paired_with={str(paired_with)!r}: no run there has the name "
+                        "of a run here (population/condition)")
+    return pairs
+
+
+def _paired_with_text(variant: dict[str, dict[str, Any]], paired_with: str) -> list[str]:
+    columns = ["Run", "there", "here", "only there / only here", "McNemar p",
+               "median inference there (ms)"]
+    rows = [[name, f"{t['other_successes']}/{t['other_trials']}",
+             f"{t['successes']}/{t['trials']}",
+             f"{t['only_other']} / {t['only_this']}", f"{t['p']:.3g}",
+             "n/a" if t["other_median_inference_ms"] is None
+             else f"{t['other_median_inference_ms']:.1f}"] for name, t in variant.items()]
+    return [f"Each run against its namesake in `{paired_with}` (report.paired_with), trial for "
+            "trial by partner seed (exact McNemar on the discordant pairs):", "",
+            render_table(columns, rows), ""]
 
 
 def _measures_text(measures: dict[str, dict[str, Any]], reference: str) -> list[str]:

@@ -151,3 +151,25 @@ def test_sweep_report_pairs_the_outcome_measures_pooled_over_populations(tmp_pat
     rows = find_table(report.read_text(), "condition", ["measure"])
     row = next(r for r in rows if r["condition"] == "factr")
     assert row["vs proposed: median diff"] == "+0.545" and row["d_z"].startswith("+")
+
+
+def test_sweep_report_pairs_each_run_with_its_namesake_in_another_sweep(tmp_path):
+    baseline, variant = tmp_path / "multirun" / "claim", tmp_path / "multirun" / "claim_variant"
+    there = [True] * 8 + [False] * 2
+    here = [False] * 3 + [True] * 7  # only there: 3 (trials 0-2); only here: 2 (trials 8-9)
+    for sweep, outcome, latency in ((baseline, there, 20.0), (variant, here, 8.0)):
+        for exp in ("proposed", "ablation"):
+            _write_comparison_job(sweep, f"v3/{exp}", exp, "v3", outcome, latency)
+    cfg = fakes.make_cfg(tmp_path, logger_kind="none", reference="proposed",
+                         paired_with=str(baseline))
+    report = build_sweep_report(cfg, variant)
+    table = {row["Run"]: row for row in find_table(report.read_text(), "Run", ["there"])}
+    assert table["v3/ablation"]["there"] == "8/10" and table["v3/ablation"]["here"] == "7/10"
+    assert table["v3/ablation"]["only there / only here"] == "3 / 2"
+    assert table["v3/ablation"]["McNemar p"] == "1"
+    assert table["v3/proposed"]["median inference there (ms)"] == "20.0"
+    summary = json.loads((report.parent / "sweep.json").read_text())
+    assert summary["paired_with"]["runs"]["v3/proposed"]["only_other"] == 3
+    with pytest.raises(PactError, match=r"report.paired_with=.*nowhere.*no such directory"):
+        build_sweep_report(fakes.make_cfg(tmp_path, logger_kind="none",
+                                          paired_with=str(tmp_path / "nowhere")), variant)
