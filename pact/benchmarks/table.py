@@ -97,9 +97,13 @@ def speed_rows(speed: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
         rows.append(("speed", f"{size} matmul peaks: " + ", ".join(
             f"{name} {value:.3g}" for name, value in peaks.items()), "", "", "GMAC/s"))
         for name, c in result["candidates"].items():
+            ratio = c.get("roofline_ratio")
             rows.append(("speed", f"{size} {name} (max |dq| {c['max_abs_dq_rad']:.1e} rad, "
-                         f"sigma {c['sigma_rel_error']:.1%})"
-                         f"{'' if c['within_tolerance'] else ' OUT OF TOLERANCE'}", *_stat(c)))
+                         f"sigma {c['sigma_rel_error']:.1%}"
+                         + (f"; x{ratio:.2f} of its peak" if ratio else "")
+                         + (f"; prepared in {c['prepare_s']:.0f} s" if "prepare_s" in c else "")
+                         + f"){'' if c['within_tolerance'] else ' OUT OF TOLERANCE'}",
+                         *_stat(c)))
     return rows
 
 
