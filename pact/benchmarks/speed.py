@@ -182,7 +182,7 @@ def bench_speed(policy, observation: dict[str, Any], num_samples: int, repeats: 
         "int8_dynamic": (lambda: call(_int8_dynamic(policy)), None),
         "onnxruntime": (lambda: call(_prepared(policy, num_samples, "onnxruntime")), machine),
         "openvino": (lambda: call(_prepared(policy, num_samples, "openvino")), machine),
-        "openvino_bf16": (lambda: call(_prepared(policy, num_samples, "openvino", "bf16")),
+        "openvino_bf16": (lambda: call(_prepared(policy, num_samples, "openvino_bf16")),
                           "bfloat16"),
     }
     for name, (make, precision) in candidates.items():
@@ -200,11 +200,11 @@ def bench_speed(policy, observation: dict[str, Any], num_samples: int, repeats: 
     return out
 
 
-def _prepared(policy, num_samples: int, runtime: str, precision: str = "f32"):
+def _prepared(policy, num_samples: int, runtime: str):
     """The policy on a graph runtime, exported and compiled for M rows."""
     from pact.model.graph import GraphPolicy
 
-    graph = GraphPolicy(policy, runtime, precision=precision)
+    graph = GraphPolicy(policy, runtime)
     graph.prepare(num_samples)
     return graph
 

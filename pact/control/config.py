@@ -22,7 +22,7 @@ from pact.control.signals import ALPHA_MAPS, SIGNAL_KINDS
 CONTROLLER_KINDS = ("adaptive", "fixed")
 EXECUTE_MODES = ("sample", "prior_mean")  # controller.execute: the chunk that drives the robot
 # controller.inference_runtime: the runtimes pact.model.graph can run the sampling pass on.
-INFERENCE_RUNTIMES = ("torch", "onnxruntime", "openvino")
+INFERENCE_RUNTIMES = ("torch", "onnxruntime", "openvino", "openvino_bf16")
 # FR3 joint torque limits (N m), J1..J7: an external torque estimate beyond them is a sensor fault.
 FR3_TORQUE_LIMITS = (87, 87, 87, 87, 12, 12, 12)
 
@@ -179,7 +179,9 @@ class ControllerConfig:
         inference_every: observation steps between inference events (paper: 4, 7.5 Hz).
         inference_runtime: what runs the policy's sampling pass: ``torch`` (the paper's
             PyTorch) or an exported float32 graph on ``onnxruntime`` / ``openvino``
-            (pact/model/graph.py; the same latents, chunks within about 1e-6 rad; issue 31).
+            (pact/model/graph.py; the same latents, chunks within about 1e-6 rad; issue 31);
+            ``openvino_bf16``: the same graph under OpenVINO's bf16 precision hint (chunks move
+            by 5-10 mrad; measured in closed loop, docs/results/speed.md).
         dispatch_every: steps per dispatched segment of ensembled targets (paper: 12, 400 ms).
         rates: the loop's clocks (RatesConfig).
         ensemble: temporal ensembling (EnsembleConfig).

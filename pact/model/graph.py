@@ -2,7 +2,8 @@
 
 ``load_policy(dir, runtime="openvino")`` returns a :class:`GraphPolicy`: the same policy, whose
 ``sample`` runs encoder + prior + the M batched decoder passes as one ONNX graph (exported with
-``torch.onnx.export``, dynamo) on another runtime, in float32. Everything else (preprocessing,
+``torch.onnx.export``, dynamo) on another runtime, in float32 (``openvino_bf16``: under
+OpenVINO's bf16 precision hint instead). Everything else (preprocessing,
 the noise drawn from the caller's generator, every other method) is the torch
 :class:`~pact.model.policy.Policy`'s, so both draw the same latents and differ only by float32
 rounding (max |dq| about 1e-6 rad, docs/results/speed.md).
@@ -31,8 +32,8 @@ from torch import nn
 
 from pact.control.config import INFERENCE_RUNTIMES as RUNTIMES
 
-# OpenVINO's own precision hint; bf16 is measured by the bench but no policy runtime of its own
-# (it moves the chunks by 7-10 mrad, past the issue's 1e-3 rad tolerance).
+# OpenVINO's own precision hint: bf16 (runtime openvino_bf16) moves the chunks by 5-10 mrad, past
+# issue 31's 1e-3 rad tolerance, so it is a runtime of its own, never the float32 one's.
 OPENVINO_PRECISIONS = ("f32", "bf16")
 ONNX_OPSET = 18
 
@@ -141,7 +142,7 @@ class _OpenVinoSession:
         return np.asarray(self.request.infer(feed)[self.output])
 
 
-def compile_graph(policy, rows: int, runtime: str, threads: int, precision: str = "f32"):
+def compile_graph(policy, rows: int, runtime: str, threads: int):
     """(the SamplingGraph, a session: {name: array} -> chunks) for ``rows`` latents."""
     if runtime not in RUNTIMES[1:]:
         raise ValueError(f"inference runtime {runtime!r}: expected one of {RUNTIMES}")
@@ -149,10 +150,9 @@ def compile_graph(policy, rows: int, runtime: str, threads: int, precision: str 
         path = Path(tmp) / "sampling.onnx"
         graph = export_onnx(policy, rows, path)
         if runtime == "onnxruntime":
-            if precision != "f32":
-                raise ValueError("onnxruntime runs the graph in f32 only")
             return graph, _OnnxRuntimeSession(path, threads)
-        return graph, _OpenVinoSession(path, threads, precision)
+        return graph, _OpenVinoSession(path, threads,
+                                       "bf16" if runtime == "openvino_bf16" else "f32")
 
 
 class GraphPolicy:
@@ -162,13 +162,11 @@ class GraphPolicy:
     workers and the robot's policy process set to 1).
     """
 
-    def __init__(self, policy, runtime: str, threads: int | None = None,
-                 precision: str = "f32"):
+    def __init__(self, policy, runtime: str, threads: int | None = None):
         if runtime not in RUNTIMES[1:]:
             raise ValueError(f"inference runtime {runtime!r}: expected one of {RUNTIMES}")
         self.policy = policy
         self.runtime = runtime
-        self.precision = precision
         self.threads = int(threads or torch.get_num_threads())
         self._compiled: dict[int, tuple[SamplingGraph, Any]] = {}
 
@@ -177,8 +175,7 @@ class GraphPolicy:
 
     def compiled(self, rows: int) -> tuple[SamplingGraph, Any]:
         if rows not in self._compiled:
-            self._compiled[rows] = compile_graph(self.policy, rows, self.runtime, self.threads,
-                                                 self.precision)
+            self._compiled[rows] = compile_graph(self.policy, rows, self.runtime, self.threads)
         return self._compiled[rows]
 
     def prepare(self, num_samples: int, prior_mean_first: bool = False) -> None:

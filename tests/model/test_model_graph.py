@@ -115,3 +115,12 @@ def test_eval_worker_loads_and_compiles_the_configured_runtime(tmp_path):
     graph_runtime = evaluation.eval_hash({**settings, "controller": {
         "num_samples": 4, "inference_runtime": "openvino"}})
     assert plain == torch_runtime != graph_runtime
+
+
+def test_openvino_bf16_runtime_rounds_to_bf16():
+    # bf16 keeps 8 bits of mantissa: the chunks move well past float32 rounding, yet stay close
+    policy = _policy()
+    expected = _sample(policy)
+    got = _sample(policy.with_runtime("openvino_bf16"))
+    difference = np.abs(got - expected).max()
+    assert 1e-5 < difference < 0.1 * np.abs(expected).max()
