@@ -171,7 +171,10 @@ class GraphPolicy:
         self._compiled: dict[int, tuple[SamplingGraph, Any]] = {}
 
     def __getattr__(self, name: str) -> Any:  # everything but sample is the torch policy's
-        return getattr(self.__dict__["policy"], name)
+        policy = self.__dict__.get("policy")
+        if policy is None:  # half-built (copy, unpickling): no attribute to lend yet
+            raise AttributeError(name)
+        return getattr(policy, name)
 
     def compiled(self, rows: int) -> tuple[SamplingGraph, Any]:
         if rows not in self._compiled:
@@ -179,7 +182,8 @@ class GraphPolicy:
         return self._compiled[rows]
 
     def prepare(self, num_samples: int, prior_mean_first: bool = False) -> None:
-        """Export and compile ahead of the first ``sample`` (seconds; minutes at paper size)."""
+        """Export and compile ahead of the first ``sample`` (3-4 s at small size, 10-12 s at paper
+        size, measured by the bench)."""
         self.compiled(num_samples + int(prior_mean_first) if self.policy.is_stochastic else 1)
 
     def sample(self, image: np.ndarray, torque: np.ndarray, num_samples: int = 10,
