@@ -86,7 +86,7 @@ def runtime_matmul_peaks(repeats: int, warmup: int) -> dict[str, float]:
     import onnx
     from onnx import TensorProto, helper, numpy_helper
 
-    from pact.model.graph import _OnnxRuntimeSession, _OpenVinoSession
+    from pact.model.graph import OnnxRuntimeSession, OpenVinoSession
 
     rows, inner, cols = ROOFLINE_SHAPE
     rng = np.random.default_rng(0)
@@ -104,8 +104,8 @@ def runtime_matmul_peaks(repeats: int, warmup: int) -> dict[str, float]:
     with tempfile.TemporaryDirectory(prefix="pact-roofline-") as tmp:
         path = Path(tmp) / "matmul.onnx"
         onnx.save(model, str(path))
-        for name, session in (("float32_onnxruntime", _OnnxRuntimeSession(path, threads)),
-                              ("float32_openvino", _OpenVinoSession(path, threads))):
+        for name, session in (("float32_onnxruntime", OnnxRuntimeSession(path, threads)),
+                              ("float32_openvino", OpenVinoSession(path, threads))):
             seconds = float(np.median(time_calls(lambda s=session: s(feed), repeats, warmup)))
             peaks[name] = rows * inner * cols / seconds / 1e9
     return peaks

@@ -78,8 +78,8 @@ def _init_worker(settings: dict[str, Any]) -> None:
         controller = settings["controller"]
         runtime = str(controller.get("inference_runtime", "torch"))
         policy = load_policy(settings["policy_path"], runtime=runtime)
-        if runtime != "torch":  # compiled before the first trial, not inside it
-            policy.prepare(int(controller["num_samples"]), controller["execute"] == "prior_mean")
+        # a graph runtime compiles here, before the first trial, not inside it
+        policy.prepare(int(controller["num_samples"]), controller["execute"] == "prior_mean")
         _WORKER["policy"] = policy
 
 

@@ -52,10 +52,9 @@ class EnsemblePolicy:
         return EnsemblePolicy([m.with_runtime(runtime) for m in self.members])
 
     def prepare(self, num_samples: int, prior_mean_first: bool = False) -> None:
-        """Compile every member's graph ahead of the first ``sample`` (runtime members)."""
+        """Each member ahead of the first ``sample``: one chunk each (a graph runtime compiles)."""
         for member in self.members:
-            if hasattr(member, "prepare"):
-                member.prepare(1)
+            member.prepare(1)
 
     def sample(self, image: np.ndarray, torque: np.ndarray, num_samples: int | None = None,
                generator: torch.Generator | None = None,

@@ -32,9 +32,9 @@ from torch import nn
 
 from pact.control.config import INFERENCE_RUNTIMES as RUNTIMES
 
-# OpenVINO's own precision hint: bf16 (runtime openvino_bf16) moves the chunks by 5-10 mrad, past
-# issue 31's 1e-3 rad tolerance, so it is a runtime of its own, never the float32 one's.
-OPENVINO_PRECISIONS = ("f32", "bf16")
+# OpenVINO's precision hint per runtime: bf16 moves the chunks by 5-10 mrad, past issue 31's
+# 1e-3 rad tolerance, so it is a runtime of its own, never the float32 one's.
+OPENVINO_PRECISION = {"openvino": "f32", "openvino_bf16": "bf16"}
 ONNX_OPSET = 18
 
 
@@ -106,7 +106,9 @@ def _missing(runtime: str, module: str) -> ImportError:
                        "(pip install 'pact[runtimes]'; jobs/setup.sh installs it)")
 
 
-class _OnnxRuntimeSession:
+class OnnxRuntimeSession:
+    """An ONNX file on ONNX Runtime's CPU provider: {input name: array} -> the first output."""
+
     def __init__(self, path: Path, threads: int):
         try:
             import onnxruntime
@@ -123,15 +125,14 @@ class _OnnxRuntimeSession:
         return self.session.run(None, feed)[0]
 
 
-class _OpenVinoSession:
+class OpenVinoSession:
+    """An ONNX file compiled by OpenVINO for the CPU under ``precision`` (f32 | bf16)."""
+
     def __init__(self, path: Path, threads: int, precision: str = "f32"):
         try:
             import openvino
         except ImportError:
             raise _missing("openvino", "openvino") from None
-        if precision not in OPENVINO_PRECISIONS:
-            raise ValueError(f"openvino precision {precision!r}: expected one of "
-                             f"{OPENVINO_PRECISIONS}")
         compiled = openvino.Core().compile_model(str(path), "CPU", {
             "INFERENCE_NUM_THREADS": threads, "INFERENCE_PRECISION_HINT": precision,
             "PERFORMANCE_HINT": "LATENCY"})
@@ -143,16 +144,14 @@ class _OpenVinoSession:
 
 
 def compile_graph(policy, rows: int, runtime: str, threads: int):
-    """(the SamplingGraph, a session: {name: array} -> chunks) for ``rows`` latents."""
-    if runtime not in RUNTIMES[1:]:
-        raise ValueError(f"inference runtime {runtime!r}: expected one of {RUNTIMES}")
+    """(the SamplingGraph, a session: {name: array} -> chunks) for ``rows`` latents; ``runtime``
+    is one of GraphPolicy's."""
     with tempfile.TemporaryDirectory(prefix="pact-graph-") as tmp:
         path = Path(tmp) / "sampling.onnx"
         graph = export_onnx(policy, rows, path)
         if runtime == "onnxruntime":
-            return graph, _OnnxRuntimeSession(path, threads)
-        return graph, _OpenVinoSession(path, threads,
-                                       "bf16" if runtime == "openvino_bf16" else "f32")
+            return graph, OnnxRuntimeSession(path, threads)
+        return graph, OpenVinoSession(path, threads, OPENVINO_PRECISION[runtime])
 
 
 class GraphPolicy:

@@ -79,11 +79,7 @@ def load_policy(path: str | Path, device: str | torch.device = "cpu", runtime: s
     runtime: torch, or onnxruntime / openvino: ``sample`` then runs as an exported float32
     graph on that runtime (pact.model.graph.GraphPolicy; CPU only).
     """
-    if runtime != "torch":
-        from pact.model.graph import RUNTIMES
-
-        if runtime not in RUNTIMES:
-            raise ValueError(f"inference runtime {runtime!r}: expected one of {RUNTIMES}")
+    if runtime != "torch":  # GraphPolicy checks the runtime's name
         if torch.device(device).type != "cpu":
             raise ValueError(f"inference runtime {runtime!r} runs on the CPU, not {device}")
         return load_policy(path, device, "torch").with_runtime(runtime)
@@ -192,6 +188,9 @@ class Policy:
         from pact.model.graph import GraphPolicy
 
         return GraphPolicy(self, runtime)
+
+    def prepare(self, num_samples: int, prior_mean_first: bool = False) -> None:
+        """Nothing to do ahead of the first ``sample`` on torch (a graph runtime compiles)."""
 
     @property
     def chunk_size(self) -> int:

@@ -239,8 +239,8 @@ def main(argv: list[str]) -> None:
     torch.set_num_threads(1)  # measured: one thread beats two on small shared CPUs
     try:
         policy = load_policy(policy_dir, runtime=runtime)
-        if runtime != "torch":  # exported and compiled before "ready", not at the first request
-            policy.prepare(num_samples, prior_mean_first)
+        # a graph runtime compiles before "ready", not at the first request
+        policy.prepare(num_samples, prior_mean_first)
     except (OSError, ValueError, ImportError) as err:
         _write(out, f"cannot load the policy: {err}")
         return
