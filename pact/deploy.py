@@ -10,9 +10,21 @@ from pact.config.cli import entry_point
 from pact.robot.deployment import run
 
 
+def with_dry_run(argv: list[str]) -> list[str]:
+    """``argv`` with ``--dry-run`` replaced by ``robot.dry_run=true``, placed after the last
+    override so it wins over any ``robot.dry_run=`` and before any trailing Hydra flag: Hydra's
+    parser takes the overrides as one run of positionals, so ``... --cfg job robot.dry_run=true``
+    would be refused (unrecognized arguments)."""
+    if "--dry-run" not in argv:
+        return list(argv)
+    rest = [a for a in argv if a != "--dry-run"]
+    last = max((i for i, a in enumerate(rest) if i and "=" in a and not a.startswith("-")),
+               default=0)
+    return [*rest[:last + 1], "robot.dry_run=true", *rest[last + 1:]]
+
+
 def main() -> None:
-    if "--dry-run" in sys.argv:
-        sys.argv = [a for a in sys.argv if a != "--dry-run"] + ["robot.dry_run=true"]
+    sys.argv = with_dry_run(sys.argv)
     entry_point(run, "deploy")()
 
 

@@ -167,8 +167,11 @@ class TransportEnv:
         along, perpendicular = self.tracker.displacement(box.position)
         details = {"human_params": self.human_params.as_dict(),
                    "human_model": str(self.human_cfg.name),
-                   # s from the start to the box first at the success distance (None: never)
-                   "time_to_target_s": self.tracker.reached_at_s}
+                   # s after the trial's start when the box first reached the success
+                   # distance (None: never); results before it had this name called it
+                   # time_to_target_s, the name the measures' time from the partner's onset
+                   # has (sim.task.time_to_target_s)
+                   "first_reach_at_s": self.tracker.first_reach_at_s}
         robot = self.world.robot
         if robot.cartesian_reflex_thresholds is not None:  # which reflex stopped the robot
             details["reflex"] = self.reflex_cause

@@ -53,8 +53,14 @@ trial.
   `hold_window_s` after the partner's plan ended, with `episode_steps` a backstop long enough
   that no expert trial meets it (the paper imposed no time limit).
 
-Measures beside the outcome (all rules): `reached_at_s` (the box first at the success distance)
-and `max_along` (its largest displacement along the direction).
+Measures beside the outcome (all rules): `first_reach_at_s` (s after the trial's start at which
+the box was first at the success distance, whether or not it stayed there: "first_reach" scoring
+never asks, "at_end" says at the end, `left_target` when it did not) and `max_along` (its largest
+displacement along the direction).
+
+The same first reach read from a recorded trace (one row per 30 Hz step, row n the state after
+step n: `pact.control.recorder`): `first_reach_row`, and the one time to target every table
+shows, `time_to_target_s`: from the partner's onset (`partner_onset_row`) to that first reach.
 """
 
 from __future__ import annotations
@@ -130,7 +136,8 @@ class OutcomeTracker:
         self.reference: np.ndarray | None = None  # box position at the scheduled end of the lift
         self.failure_reason: str | None = None
         self.reached = False
-        self.reached_at_s: float | None = None  # when the box first reached the distance
+        # s after the trial's start when the box first reached the distance (None: never)
+        self.first_reach_at_s: float | None = None
         self.max_along = 0.0
         self.last_displacement = (0.0, 0.0)  # (along, perpendicular) m at the last update
         self.contact_last_seen: dict[str, float | None] = {"pad": None, "palm": None}  # s
@@ -185,7 +192,7 @@ class OutcomeTracker:
             return self.failure_reason
         if along >= self.success_distance:
             if not self.reached:
-                self.reached_at_s = float(t)
+                self.first_reach_at_s = float(t)
             self.reached = True
         return None
 
@@ -251,3 +258,49 @@ def phase_at(t: float, partner, transport_started: bool, task: TaskConfig) -> Ph
     if not transport_started:
         return Phase.DETERMINATION
     return Phase.TRANSPORT
+
+
+# --------------------------------------------------------------- the same, from a recorded trace
+def after_lift(phase: np.ndarray) -> np.ndarray:
+    """Which rows of a trace (phase (T,) of `Phase` codes) come after the scheduled lift, when
+    the tracker starts measuring: PAUSE and later, (T,) bool."""
+    return np.asarray(phase).astype(int) >= int(Phase.PAUSE)
+
+
+def partner_onset_row(phase: np.ndarray) -> int | None:
+    """The partner's onset in a trace: the first row (phase (T,) of `Phase` codes) at or past
+    DETERMINATION (TRANSPORT where the box was already moving when the partner began to lead, so
+    the trace has no DETERMINATION row); None if the partner never led."""
+    rows = np.flatnonzero(np.asarray(phase).astype(int) >= int(Phase.DETERMINATION))
+    return int(rows[0]) if rows.size else None
+
+
+def first_reach_row(box_displacement: np.ndarray, phase: np.ndarray,
+                    success_distance: float) -> int | None:
+    """The first row at or after the end of the lift (phase >= PAUSE) with the box at the success
+    distance along the instructed direction (box_displacement (T,) m: the tracker's `along`);
+    None if never. Whether the box stayed there is not asked (`OutcomeTracker`).
+
+    The trace's `OutcomeTracker.first_reach_at_s`: row r is the state after step r, at
+    t = r / obs_hz, so `first_reach_at_s == first_reach_row / obs_hz`, save for a first reach at
+    the trial's last step, whose state no row records (then None here).
+    """
+    along = np.asarray(box_displacement, dtype=float)
+    rows = np.flatnonzero(after_lift(phase) & (along >= success_distance))
+    return int(rows[0]) if rows.size else None
+
+
+def time_to_target_s(phase: np.ndarray, box_displacement: np.ndarray, success_distance: float,
+                     obs_hz: float) -> float:
+    """Time to target, s: from the partner's onset (`partner_onset_row`) to the box's first reach
+    of the success distance (`first_reach_row`), whether or not the box stayed there; NaN if the
+    partner never led, the box never reached it, or reached it before the onset.
+
+    phase (T,), box_displacement (T,) m: a trace's rows at obs_hz (Hz). The one definition the
+    results' measures, the claim's and sweep reports' tables and the mechanism gate show.
+    """
+    onset = partner_onset_row(phase)
+    reached = first_reach_row(box_displacement, phase, success_distance)
+    if onset is None or reached is None or reached < onset:
+        return float("nan")
+    return float((reached - onset) * (1.0 / obs_hz))  # rows x the row period

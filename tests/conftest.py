@@ -9,7 +9,16 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "fakes"))
+# Helpers every test folder imports by name (``from waiting import wait_until``).
+sys.path.insert(0, str(Path(__file__).resolve().parent / "helpers"))
 import fake_trials  # noqa: E402
+
+# Exported sampling graphs (pact.model.graph.graph_cache_dir) go to a folder of this run, not the
+# user's ~/.cache; subprocesses and xdist workers inherit it, so each graph is exported once.
+if not os.environ.get("PACT_CACHE_DIR"):
+    import tempfile
+
+    os.environ["PACT_CACHE_DIR"] = tempfile.mkdtemp(prefix="pact-test-cache-")
 
 
 def _switch_on(monkeypatch: pytest.MonkeyPatch, **fakes: str) -> None:

@@ -184,6 +184,8 @@ def bench_speed(policy, observation: dict[str, Any], num_samples: int, repeats: 
         "openvino": (lambda: call(_prepared(policy, num_samples, "openvino")), machine),
         "openvino_bf16": (lambda: call(_prepared(policy, num_samples, "openvino_bf16")),
                           "bfloat16"),
+        # controller.inference_runtime=auto, the default: what a trial samples on here
+        "defaults": (lambda: call(_defaults(policy, num_samples, out)), machine),
     }
     for name, (make, precision) in candidates.items():
         started = time.perf_counter()
@@ -198,6 +200,15 @@ def bench_speed(policy, observation: dict[str, Any], num_samples: int, repeats: 
             "within_tolerance": bool(distance["max_abs_dq_rad"] <= MAX_ABS_DQ_RAD
                                      and distance["sigma_rel_error"] <= MAX_SIGMA_REL_ERROR)}
     return out
+
+
+def _defaults(policy, num_samples: int, out: dict[str, Any]):
+    """The policy on what controller.inference_runtime=auto picks here (recorded in ``out``)."""
+    from pact.model.graph import choose_runtime
+
+    runtime, why = choose_runtime(policy, num_samples)
+    out["defaults"] = {"inference_runtime": runtime, "why": why}
+    return policy if runtime == "torch" else _prepared(policy, num_samples, runtime)
 
 
 def _prepared(policy, num_samples: int, runtime: str):

@@ -68,13 +68,13 @@ def assemble(cfg: DictConfig, settings, specs: dict[str, Any],
 
 
 def command_line(arguments: list[str]) -> str:
-    """The command that regenerates the figures, for the README: the arguments minus
-    bench.readme and paths.output_dir, an absolute path value as ``<path>`` (committed docs
+    """The command that regenerates the figures, for the results doc: the arguments
+    minus bench.tables_md and paths.output_dir, an absolute path value as ``<path>`` (committed docs
     carry no machine paths)."""
     kept = []
     for argument in arguments:
         key, _, value = argument.partition("=")
-        if key.lstrip("+") in ("bench.readme", "paths.output_dir"):
+        if key.lstrip("+") in ("bench.tables_md", "paths.output_dir"):
             continue
         kept.append(f"{key}=<path>" if value.startswith("/") else argument)
     return " ".join(["python -m pact.bench", *kept])
@@ -83,7 +83,7 @@ def command_line(arguments: list[str]) -> str:
 def run(cfg: DictConfig) -> Path:
     from pact.benchmarks.runner import BenchSettings, plan_jobs, run_jobs
     from pact.benchmarks.sizes import size_specs
-    from pact.benchmarks.table import print_table, write_readme_block
+    from pact.benchmarks.table import print_table, write_tables_block
 
     settings = BenchSettings.from_config(cfg)
     sized = {"inference", "speed", "training"} & set(settings.sections)
@@ -95,9 +95,9 @@ def run(cfg: DictConfig) -> Path:
     atomic_write_json(out_path, report)
     print_table(report)
     print(f"bench: {out_path}")
-    if cfg.bench.get("readme"):
-        write_readme_block(str(cfg.bench.readme), report, command_line(sys.argv[1:]))
-        print(f"bench: tables written into {cfg.bench.readme}")
+    if cfg.bench.get("tables_md"):
+        write_tables_block(str(cfg.bench.tables_md), report, command_line(sys.argv[1:]))
+        print(f"bench: tables written into {cfg.bench.tables_md}")
     failed = {k: v["error"] for k, v in results.items() if "error" in v}
     if failed:
         for key, result in results.items():

@@ -98,6 +98,8 @@ def speed_rows(speed: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
             f"{name} {value:.3g}" for name, value in peaks.items()), "", "", "GMAC/s"))
         for name, c in result["candidates"].items():
             ratio = c.get("roofline_ratio")
+            if name == "defaults" and "defaults" in result:  # what auto picked
+                name = f"defaults (auto = {result['defaults']['inference_runtime']})"
             rows.append(("speed", f"{size} {name} (max |dq| {c['max_abs_dq_rad']:.1e} rad, "
                          f"sigma {c['sigma_rel_error']:.1%}"
                          + (f"; x{ratio:.2f} of its peak" if ratio else "")
@@ -178,11 +180,15 @@ def table_rows(report: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
             rows.append(("training", f"{size}: FAILED", result["error"][:60], "", ""))
             continue
         rows.append(("training", f"{size} {result['device']} batch {result['batch_size']}: "
-                     "seconds per step", *_stat(result["seconds_per_step"])))
+                     f"seconds per step ({result.get('precision', '32-true')}, baseline)",
+                     *_stat(result["seconds_per_step"])))
         rows.append(("training", f"{size} samples per second", f"{result['samples_per_s']:.3g}",
                      "", "1/s"))
         base = result["seconds_per_step"]["median"]
         for name, step in result.get("candidates", {}).items():
+            if name == "defaults" and "defaults" in result:  # what auto resolved to
+                name = "defaults (auto = {precision} + {attention_kernel})".format(
+                    **result["defaults"])
             rows.append(("training", f"{size} seconds per step, {name} "
                          f"(x{base / step['median']:.2f} the baseline's speed)", *_stat(step)))
     collection = sections.get("collection")
@@ -239,12 +245,12 @@ def print_table(report: dict[str, Any]) -> None:
     console.print(goals_table)
 
 
-# The block of a markdown file (the README's performance table) that ``bench.readme`` rewrites.
-README_BEGIN = "<!-- bench:begin (python -m pact.bench bench.readme=README.md writes this block) -->"
-README_END = "<!-- bench:end -->"
-# The README's share of the figures: the loop's budgets and issue 31's (the full table is in the
-# printed output and bench.json).
-README_SECTIONS = ("speed", "training", "control")
+# The block of a markdown file (docs/results/performance.md) that ``bench.tables_md`` rewrites.
+TABLES_BEGIN = "<!-- bench:begin (python -m pact.bench bench.tables_md=<file> writes this) -->"
+TABLES_END = "<!-- bench:end -->"
+# The markdown's share of the figures: the loop's budgets and issue 31's (the full table is in
+# the printed output and bench.json).
+TABLES_SECTIONS = ("speed", "training", "control")
 
 
 def markdown_tables(report: dict[str, Any], source: str, sections: tuple[str, ...]) -> str:
@@ -265,12 +271,12 @@ def markdown_tables(report: dict[str, Any], source: str, sections: tuple[str, ..
     return "\n".join(lines)
 
 
-def write_readme_block(path: str, report: dict[str, Any], source: str) -> None:
-    """Replace the bench block of ``path`` (between README_BEGIN and README_END)."""
+def write_tables_block(path: str, report: dict[str, Any], source: str) -> None:
+    """Replace the bench block of ``path`` (between TABLES_BEGIN and TABLES_END)."""
     text = Path(path).read_text()
-    begin, end = text.find(README_BEGIN), text.find(README_END)
+    begin, end = text.find(TABLES_BEGIN), text.find(TABLES_END)
     if begin < 0 or end < begin:
-        raise PactError(f"bench.readme={path}: no block between {README_BEGIN!r} and "
-                        f"{README_END!r} to write the tables into")
-    block = f"{README_BEGIN}\n{markdown_tables(report, source, README_SECTIONS)}\n"
+        raise PactError(f"bench.tables_md={path}: no block between {TABLES_BEGIN!r} and "
+                        f"{TABLES_END!r} to write the tables into")
+    block = f"{TABLES_BEGIN}\n{markdown_tables(report, source, TABLES_SECTIONS)}\n"
     atomic_write_text(Path(path), text[:begin] + block + text[end:])

@@ -18,6 +18,7 @@ from typing import Any
 
 from pact.benchmarks.sizes import describe, model_config, unit_stats
 from pact.benchmarks.timing import peak_rss_mb, set_threads, summarise
+from pact.training.precision import resolve_precision
 
 
 def synthetic_batch(config, batch_size: int, seed: int) -> dict[str, Any]:
@@ -53,7 +54,11 @@ TRAINING_CANDIDATES = {
     "bf16_mixed_explicit_attention": ({}, {"precision": "bf16-mixed",
                                            "attention_kernel": "explicit"}),
     "no_dropout": ({"dropout": 0.0}, {}),
+    # trainer.precision=auto / attention_kernel=auto, the defaults (pact/training/precision.py)
+    "defaults": ({}, {"precision": "auto", "attention_kernel": "auto"}),
 }
+# The baseline every candidate is timed against: the paper's float32 step with torch's kernels.
+BASELINE = {"precision": "32-true", "attention_kernel": "fused"}
 
 
 def _time_steps(model_cfg: dict[str, Any], trainer_cfg: dict[str, Any], stats, batches: list,
@@ -125,10 +130,12 @@ def bench_training(model: dict[str, Any], trainer: dict[str, Any], steps: int, w
 
     if cuda:
         torch.cuda.reset_peak_memory_stats()
-    step, parameters = timed({}, {})
+    step, parameters = timed({}, BASELINE)
     out = {
         "model": describe(config), "parameters": parameters,
-        "device": "cuda" if cuda else "cpu", "precision": str(trainer.get("precision")),
+        "device": "cuda" if cuda else "cpu", "precision": BASELINE["precision"],
+        "defaults": dict(zip(("precision", "attention_kernel"), resolve_precision(
+            "auto", "auto", "gpu" if cuda else "cpu"))),
         "batch_size": batch_size, "preset_batch_size": preset_batch,
         "seconds_per_step": step,
         "samples_per_s": batch_size / step["median"],
@@ -137,6 +144,6 @@ def bench_training(model: dict[str, Any], trainer: dict[str, Any], steps: int, w
     if cuda:
         out["cuda_max_memory_allocated_mb"] = torch.cuda.max_memory_allocated() / 2**20
     if not cuda:  # the candidates are CPU questions (issue 31)
-        out["candidates"] = {name: timed(m, t)[0]
+        out["candidates"] = {name: timed(m, {**BASELINE, **t})[0]
                              for name, (m, t) in TRAINING_CANDIDATES.items()}
     return out

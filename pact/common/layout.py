@@ -161,14 +161,28 @@ def ensemble_enabled(cfg: DictConfig) -> bool:
     return bool(OmegaConf.select(cfg, "ensemble.enabled", default=False))
 
 
-def resolve_policy_path(cfg: DictConfig, model_kind: str | None = None) -> Path:
+def resolve_policy_path(cfg: DictConfig, model_kind: str | None = None,
+                        reading: bool = True) -> Path:
     """``policy=`` if given, else the preset's trained policy of this model kind (the ensemble's
-    directory when ``ensemble.enabled``)."""
+    directory when ``ensemble.enabled``). reading: for a stage that reads the policy (calibrate,
+    diagnose, eval, deploy), the one the preset's pipeline ends with: with DAgger rounds
+    (``pipeline.dagger_rounds``, e.g. ``preset=small``) and the default runs folder, the last
+    round's (``runs_dagger<r>/``) once it has been exported."""
     if cfg.policy not in (None, "", "auto"):
         return Path(str(cfg.policy)).expanduser().resolve()
-    if ensemble_enabled(cfg):
-        return runs_dir(cfg) / ENSEMBLE_RUN / POLICY_DIRNAME
-    return policy_dir(cfg, model_kind)
+
+    def own(runs: Path) -> Path:
+        if ensemble_enabled(cfg):
+            return runs / ENSEMBLE_RUN / POLICY_DIRNAME
+        return runs / train_dir(cfg, model_kind).name / POLICY_DIRNAME
+
+    rounds = int(cfg.get("pipeline", {}).get("dagger_rounds", 0) or 0)
+    default_runs = str(cfg.paths.runs_dir) == f"{cfg.paths.output_dir}/runs"
+    if reading and rounds and default_runs:
+        final = Path(f"{Path(str(cfg.paths.runs_dir)).expanduser().resolve()}_dagger{rounds}")
+        if (own(final / run_group(cfg)) / CONFIG_NAME).is_file():
+            return own(final / run_group(cfg))
+    return own(runs_dir(cfg))
 
 
 def exported_policy(policy_dir: Path | str, key: str = "policy") -> Path:

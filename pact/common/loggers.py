@@ -24,7 +24,9 @@ def _wandb_env(cfg: DictConfig) -> None:
 
 
 def lightning_logger(cfg: DictConfig, name: str, save_dir: Path):
-    """A Lightning logger for ``cfg.logger.kind``, or False for none."""
+    """A Lightning logger for ``cfg.logger.kind``, or False for none. It writes under
+    ``save_dir`` (training passes its run folder): ``<save_dir>/wandb/offline-run-*`` offline,
+    ``<save_dir>/csv/``; ``logger.dir`` holds only the :class:`StageLogger` runs."""
     kind = cfg.logger.kind
     save_dir = Path(save_dir)
     save_dir.mkdir(parents=True, exist_ok=True)

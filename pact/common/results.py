@@ -148,10 +148,25 @@ class TrialResult:
             faults_injected=dict(require(data, "faults_injected", (dict,), path, where,
                                          optional=True) or {}),
             latencies_ms=_numbers(data.get("latencies_ms"), path, f"{where}latencies_ms") or [],
-            details=dict(require(data, "details", (dict,), path, where, optional=True) or {}),
+            details=_details(require(data, "details", (dict,), path, where, optional=True)),
             config_hash=require(data, "config_hash", (str,), path, where, optional=True),
             trace=require(data, "trace", (str,), path, where, optional=True),
         )
+
+
+# details key -> its name in results written before it was renamed: the harness's first reach,
+# s after the trial's start (sim.env), was details["time_to_target_s"], the name the measures'
+# time from the partner's onset (details["measures"]["time_to_target_s"]) has
+LEGACY_DETAIL_KEYS = {"first_reach_at_s": "time_to_target_s"}
+
+
+def _details(details: dict[str, Any] | None) -> dict[str, Any]:
+    """A trial's details, former names (``LEGACY_DETAIL_KEYS``) read under their current ones."""
+    out = dict(details or {})
+    for current, former in LEGACY_DETAIL_KEYS.items():
+        if former in out and current not in out:
+            out[current] = out.pop(former)
+    return out
 
 
 # ----------------------------------------------------------------------------- summaries

@@ -34,9 +34,9 @@ class BenchConfig:
         bridge_seconds: length of each bridge trial against franky-sim (s).
         bridge_trainings: training processes beside the bridge's second trial (0: quiet only).
         bridge_settle_s: how long the trainings run before that trial (past their start-up).
-        readme: a markdown file (README.md) whose block between the bench markers
-            (pact.benchmarks.table.README_BEGIN / README_END) is rewritten with this run's
-            tables; null: none.
+        tables_md: a markdown file (docs/results/performance.md) whose block between the
+            bench markers (pact.benchmarks.table.TABLES_BEGIN / TABLES_END) is rewritten with
+            this run's tables; null: none.
         speed_policy: a trained policy folder the speed section also measures (its candidates'
             distance from float32 means most on trained weights); null: random weights only.
     """
@@ -56,7 +56,7 @@ class BenchConfig:
     bridge_seconds: float = 14.0
     bridge_trainings: int = 2
     bridge_settle_s: float = 30.0
-    readme: str | None = None
+    tables_md: str | None = None
     speed_policy: str | None = None
 
     def __post_init__(self) -> None:

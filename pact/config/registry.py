@@ -66,7 +66,8 @@ class ConfigSchema:
         preset_recipe: the recipe the preset's numbers were measured with, which it selects by
             default (``preset=small``: measured); another recipe's runs, reports and evals sit in
             ``<preset>_<recipe>`` folders (``preset=small recipe=paper``: ``small_paper``).
-        harness_name: the harness (v1 | v2 | v3: partner model, sensing and scoring, set by ``harness=``);
+        harness_name: the harness (v1 | v2 | v3: partner model, sensing and scoring, set by
+            ``harness=``);
             runs, reports and stores of different harnesses never share a folder.
         policy: an exported policy directory for calibrate / eval, or a scripted policy
             (expert, hold, wrong); null: the preset's trained policy.

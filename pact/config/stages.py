@@ -21,8 +21,9 @@ from pact.control.profiles import TABLE_I
 
 LOGGER_KINDS = ("wandb", "csv", "none")
 SCHEDULERS = ("cosine", "constant")
-# trainer.attention_kernel: torch's kernels, or pact/model/attention.py's (issue 31).
-ATTENTION_KERNELS = ("fused", "explicit")
+# trainer.attention_kernel: torch's kernels, or pact/model/attention.py's (issue 31); auto: explicit
+# where trainer.precision resolves to bf16-mixed on a CPU (pact/training/precision.py).
+ATTENTION_KERNELS = ("auto", "fused", "explicit")
 
 
 def _fail(key: str, value: object, rule: str) -> None:
@@ -61,7 +62,7 @@ class LoggerConfig:
         kind: wandb | csv | none.
         project: wandb project name.
         mode: wandb mode; offline never waits on the network (`wandb sync` later).
-        dir: where the logger writes.
+        dir: the report's and sweeps' logs (training's: <run dir>/wandb, pact.common.loggers).
         tags: extra wandb tags.
     """
 
@@ -263,12 +264,15 @@ class TrainerConfig:
         scheduler: cosine (decay to 0 after warm-up) | constant.
         kl_warmup_steps: CVAE KL weight ramps 0 -> beta over these steps, clipped to
             max_steps // 5 (0: off; not in the paper).
-        precision: Lightning precision: 32-true on CPU, bf16-mixed on a recent GPU.
-        attention_kernel: how training steps compute attention and dropout: fused (torch's
-            nn.MultiheadAttention / SDPA and nn.Dropout, the paper's) | explicit (the same
-            networks with attention as matmuls and dropout masks from a uniform draw,
-            pact/model/attention.py; evaluation and export are unchanged). An option of issue 31,
-            in the deviations table.
+        precision: Lightning precision, or auto (the default, pact/training/precision.py):
+            bf16-mixed on a CPU with native bf16 (avx512_bf16 or AMX) and on a GPU that computes
+            bf16, 32-true elsewhere; the run records and hashes the resolved value. 32-true is
+            the paper's.
+        attention_kernel: how training steps compute attention and dropout: auto (the default:
+            explicit where precision resolves to bf16-mixed on a CPU, else fused) | fused
+            (torch's nn.MultiheadAttention / SDPA and nn.Dropout, the paper's) | explicit
+            (attention as matmuls, dropout masks from a uniform draw, pact/model/attention.py;
+            evaluation and export unchanged). In the deviations table.
         accelerator: Lightning accelerator (auto: a GPU where present, else the CPU).
         devices: Lightning devices (auto, a count or a list of ids).
         strategy: Lightning strategy (auto: DDP across several GPUs / nodes).
@@ -296,8 +300,8 @@ class TrainerConfig:
     warmup_steps: int = paper.WARMUP_STEPS
     scheduler: str = "cosine"
     kl_warmup_steps: int = 1000
-    precision: str = "32-true"
-    attention_kernel: str = "fused"
+    precision: str = "auto"
+    attention_kernel: str = "auto"
     accelerator: str = "auto"
     devices: Any = "auto"
     strategy: str = "auto"

@@ -21,8 +21,9 @@ from pact.control.signals import ALPHA_MAPS, SIGNAL_KINDS
 
 CONTROLLER_KINDS = ("adaptive", "fixed")
 EXECUTE_MODES = ("sample", "prior_mean")  # controller.execute: the chunk that drives the robot
-# controller.inference_runtime: the runtimes pact.model.graph can run the sampling pass on.
-INFERENCE_RUNTIMES = ("torch", "onnxruntime", "openvino", "openvino_bf16")
+# controller.inference_runtime: the runtimes pact.model.graph can run the sampling pass on, and
+# ``auto`` (the default): OpenVINO float32 where it is installed and matches torch, else torch.
+INFERENCE_RUNTIMES = ("auto", "torch", "onnxruntime", "openvino", "openvino_bf16")
 # FR3 joint torque limits (N m), J1..J7: an external torque estimate beyond them is a sensor fault.
 FR3_TORQUE_LIMITS = (87, 87, 87, 87, 12, 12, 12)
 
@@ -177,8 +178,12 @@ class ControllerConfig:
             ``prior_mean`` (decoded at z = mu_p, one extra decoder row; all M samples still drive
             the signal; issue 15's test of execution noise). Same for a deterministic policy.
         inference_every: observation steps between inference events (paper: 4, 7.5 Hz).
-        inference_runtime: what runs the policy's sampling pass: ``torch`` (the paper's
-            PyTorch) or an exported float32 graph on ``onnxruntime`` / ``openvino``
+        inference_runtime: what runs the policy's sampling pass: ``auto`` (the default:
+            ``openvino`` where it is installed and its graph gives torch's chunks within
+            pact.model.graph.AUTO_TOLERANCE on a probe observation, else ``torch``; the choice is
+            recorded in results.json's ``inference_runtime`` and printed once), ``torch`` (the
+            paper's PyTorch, the reference) or an exported float32 graph on ``onnxruntime`` /
+            ``openvino``
             (pact/model/graph.py; the same latents, chunks within about 1e-6 rad; issue 31);
             ``openvino_bf16``: the same graph under OpenVINO's bf16 precision hint (chunks move
             by 5-10 mrad; measured in closed loop, docs/results/speed.md).
@@ -203,7 +208,7 @@ class ControllerConfig:
     num_samples: int = paper.NUM_SAMPLES
     execute: str = "sample"
     inference_every: int = paper.INFERENCE_EVERY
-    inference_runtime: str = "torch"
+    inference_runtime: str = "auto"
     dispatch_every: int = paper.DISPATCH_EVERY
     rates: RatesConfig = field(default_factory=RatesConfig)
     ensemble: EnsembleConfig = field(default_factory=EnsembleConfig)

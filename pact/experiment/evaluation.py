@@ -76,7 +76,7 @@ def _init_worker(settings: dict[str, Any]) -> None:
         from pact.model import load_policy
 
         controller = settings["controller"]
-        runtime = str(controller.get("inference_runtime", "torch"))
+        runtime = str(controller["inference_runtime"])  # never auto: _settings resolved it
         policy = load_policy(settings["policy_path"], runtime=runtime)
         # a graph runtime compiles here, before the first trial, not inside it
         policy.prepare(int(controller["num_samples"]), controller["execute"] == "prior_mean")
@@ -126,14 +126,35 @@ def _settings(cfg: DictConfig) -> dict[str, Any]:
     try:
         # Load once here: a bad file is one clear error, not an exception in every worker's
         # initializer (a Pool re-spawns a worker whose initializer fails, for ever).
-        load_policy(policy_path)
+        policy = load_policy(policy_path)
     except (OSError, ValueError) as err:
         raise PactError(str(err)) from None
     settings["policy_path"] = str(policy_path)
+    controller = settings["controller"]
+    if controller.get("inference_runtime", "auto") == "auto":  # resolved once, before hashing
+        runtime, why = resolved_runtime(policy, controller, policy_fingerprint(policy_path))
+        controller["inference_runtime"] = runtime
+        settings["inference_runtime_choice"] = why
     from pact.common.thresholds import policy_thresholds
 
     settings["calibration"] = policy_thresholds(policy_path, cfg)
     return settings
+
+
+_PRINTED_CHOICES: set[tuple[str, str]] = set()
+
+
+def resolved_runtime(policy, controller: dict[str, Any], key: Any) -> tuple[str, str]:
+    """controller.inference_runtime=auto for ``policy`` (pact.model.graph.choose_runtime),
+    printed the first time this process makes each choice."""
+    from pact.model.graph import choose_runtime
+
+    runtime, why = choose_runtime(policy, int(controller["num_samples"]),
+                                  controller["execute"] == "prior_mean", key=key)
+    if (str(key), runtime) not in _PRINTED_CHOICES:
+        _PRINTED_CHOICES.add((str(key), runtime))
+        print(f"sampling on {runtime} ({why})", flush=True)
+    return runtime, why
 
 
 def _policy_fingerprint(settings: dict[str, Any]) -> Any:
@@ -145,8 +166,9 @@ def _policy_fingerprint(settings: dict[str, Any]) -> Any:
 def eval_hash(settings: dict[str, Any]) -> str:
     """What decides the trials' outcomes (the trial seeds are checked per trial)."""
     controller = dict(settings["controller"])
-    if controller.get("inference_runtime") == "torch":  # hashes as before the option existed
-        controller.pop("inference_runtime")
+    # torch hashes as before the option existed; a scripted policy samples nothing
+    if controller.get("inference_runtime") == "torch" or settings["policy_path"] is None:
+        controller.pop("inference_runtime", None)
     return config_hash(settings["sim"], settings["human"], controller,
                        settings["faults"], settings["calibration"], settings["delay_by_latency"],
                        settings.get("inference_latency_s"),
@@ -213,6 +235,8 @@ def run(cfg: DictConfig) -> Path:
         "preset": preset_label(cfg),
         "policy": settings["policy_path"] or settings["policy"],
         "controller": settings["controller"], "calibration": settings["calibration"],
+        "inference_runtime": settings["controller"].get("inference_runtime"),
+        "inference_runtime_choice": settings.get("inference_runtime_choice"),
         "human_model": str(cfg.human.name), "faults": settings["faults"],
         "seed": int(cfg.seed), "config_hash": digest, "commit": git_commit(),
         "wall_s_this_run": time.perf_counter() - started,

@@ -94,8 +94,8 @@ def trial_plan(cfg: DictConfig) -> list[TrialSpec]:
 
 
 # ----------------------------------------------------------------------------- one trial
-def trial_metrics(trace: dict[str, np.ndarray], direction: str, task: dict[str, Any],
-                  obs_hz: float, pad_position) -> dict[str, float]:
+def trial_metrics(trace: dict[str, np.ndarray], success_distance: float, obs_hz: float,
+                  pad_position) -> dict[str, float]:
     """What compliance may cost, from a trial's trace (one row per 30 Hz step).
 
     The pad's deflection compares where the robot meant its pad to be (forward kinematics of the
@@ -105,12 +105,16 @@ def trial_metrics(trace: dict[str, np.ndarray], direction: str, task: dict[str, 
     - pause_sag_mm: mean downward deflection while the lifted box is held still (PAUSE rows): the
       robot's share of carrying the box;
     - carry_deflection_mm: mean |deflection| over the lift, determination and transport rows;
-    - time_to_target_s: from the first determination row to the box reaching the success
-      distance (NaN if never);
-    - peak_human_force_n: the largest force the partner's hand put on the box.
+    - time_to_target_s: from the partner's onset to the box's first reach of the success
+      distance (NaN if never): ``sim.task.time_to_target_s``, the measures' own;
+    - peak_partner_force_n: the largest force the partner's hand put on the box after the lift:
+      ``pact.reporting.measures.peak_partner_force_n``, the measures' own (rows written before
+      it was, ``peak_human_force_n``, took every row: ``pact.reporting.mechanism.metric``).
+    success_distance: m along the trial's direction (``OutcomeTracker.success_distance``);
     pad_position: q (7,) -> pad-face centre (3,) m (the robot's forward kinematics).
     """
-    from sim.task import Phase
+    from pact.reporting.measures import peak_partner_force_n
+    from sim.task import Phase, time_to_target_s
 
     phase = trace["phase"].astype(int)
     commanded = np.array([pad_position(q) for q in trace["joint_target"][:-1]])
@@ -118,17 +122,13 @@ def trial_metrics(trace: dict[str, np.ndarray], direction: str, task: dict[str, 
     deflection, rows = commanded - actual, phase[1:]
     pause = rows == int(Phase.PAUSE)
     carrying = np.isin(rows, (int(Phase.LIFT), int(Phase.DETERMINATION), int(Phase.TRANSPORT)))
-    success_distance = (task["success_distance_forward"] if direction == "forward"
-                        else task["success_distance"])
-    onset = np.flatnonzero(phase == int(Phase.DETERMINATION))
-    reached = np.flatnonzero(trace["box_displacement"] >= success_distance)
     return {
         "pause_sag_mm": float(1000 * np.mean(deflection[pause, 2])) if pause.any() else np.nan,
         "carry_deflection_mm": (float(1000 * np.mean(np.linalg.norm(deflection[carrying], axis=1)))
                                 if carrying.any() else np.nan),
-        "time_to_target_s": (float((reached[0] - onset[0]) / obs_hz)
-                             if onset.size and reached.size else np.nan),
-        "peak_human_force_n": float(np.max(np.linalg.norm(trace["human_force"], axis=1))),
+        "time_to_target_s": time_to_target_s(phase, trace["box_displacement"], success_distance,
+                                             obs_hz),
+        "peak_partner_force_n": peak_partner_force_n(phase, trace["human_force"]),
     }
 
 
@@ -147,11 +147,8 @@ def run_condition_trial(job: dict[str, Any]) -> dict[str, Any]:
         return PhaseOracleGains(agent, env) if condition["gains"] == "oracle" else agent
 
     def measure(env):  # before the world closes: the robot's kinematics give the pad's path
-        task = {"lift_height": env.task.lift_height,
-                "success_distance": env.task.success_distance,
-                "success_distance_forward": env.task.success_distance_forward}
         robot = env.world.robot
-        return trial_metrics(recorder.trace_arrays(), spec.direction, task, env.obs_hz,
+        return trial_metrics(recorder.trace_arrays(), env.tracker.success_distance, env.obs_hz,
                              lambda q: robot.pad_pose(np.asarray(q, dtype=float))[0])
 
     result, metrics = harness_episode(job["sim"], job["human"], spec, make_agent, recorder,

@@ -1,5 +1,8 @@
 """The M = 10 sampling pass as an exported graph, run by ONNX Runtime or OpenVINO (issue 31).
 
+``controller.inference_runtime=auto`` (the default) picks OpenVINO float32 where it is installed
+and matches torch (:func:`choose_runtime`), torch otherwise.
+
 ``load_policy(dir, runtime="openvino")`` returns a :class:`GraphPolicy`: the same policy, whose
 ``sample`` runs encoder + prior + the M batched decoder passes as one ONNX graph (exported with
 ``torch.onnx.export``, dynamo) on another runtime, in float32 (``openvino_bf16``: under
@@ -12,15 +15,20 @@ Why: on the 2-core AMD EPYC the bench runs on, torch's float32 matmul (MKL) reac
 a core while oneDNN (OpenVINO) and MLAS (ONNX Runtime) reach about 105-109 on the same shape:
 MKL takes its AVX2 path on AMD CPUs. The runtimes need the ``runtimes`` extra (in the lock).
 
-The graph is exported once per row count (M, or M + 1 with the prior-mean chunk first) into a
-temporary directory, compiled, and the file removed: the policy directory is never written.
+The graph is exported once per weights and row count (M, or M + 1 with the prior-mean chunk
+first) into pact's graph cache (:func:`graph_cache_dir`), and each process compiles it from
+there: the policy directory is never written.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import io
+import json
 import logging
+import os
+import shutil
 import tempfile
 import warnings
 from pathlib import Path
@@ -30,7 +38,14 @@ import numpy as np
 import torch
 from torch import nn
 
-from pact.control.config import INFERENCE_RUNTIMES as RUNTIMES
+from pact.control.config import INFERENCE_RUNTIMES
+
+RUNTIMES = INFERENCE_RUNTIMES[1:]  # what load_policy takes: auto is resolved before it
+GRAPH_RUNTIMES = RUNTIMES[1:]  # the exported graph's runtimes
+# controller.inference_runtime=auto takes OpenVINO only where its chunks are torch's within this
+# (normalised chunk units, the tests' own tolerance in tests/model/test_model_graph.py); float32
+# rounding gives about 1e-7 (max |dq| 5e-7 rad, docs/results/speed.md).
+AUTO_TOLERANCE = 1e-5
 
 # OpenVINO's precision hint per runtime: bf16 moves the chunks by 5-10 mrad, past issue 31's
 # 1e-3 rad tolerance, so it is a runtime of its own, never the float32 one's.
@@ -102,8 +117,10 @@ def _quiet_loggers(*names: str):
 
 
 def _missing(runtime: str, module: str) -> ImportError:
-    return ImportError(f"inference runtime {runtime!r} needs the {module} package "
-                       "(pip install 'pact[runtimes]'; jobs/setup.sh installs it)")
+    how = ("pip install 'pact[runtimes]'" if module == "onnxruntime" else
+           "a dependency of pact's")
+    return ImportError(f"inference runtime {runtime!r} needs the {module} package ({how}; "
+                       "jobs/setup.sh installs it)")
 
 
 class OnnxRuntimeSession:
@@ -143,15 +160,55 @@ class OpenVinoSession:
         return np.asarray(self.request.infer(feed)[self.output])
 
 
+def graph_cache_dir() -> Path:
+    """Where exported graphs are kept: ``$PACT_CACHE_DIR/graphs``, else
+    ``$XDG_CACHE_HOME/pact/graphs`` (``~/.cache/pact/graphs``). A cache only: safe to delete."""
+    root = os.environ.get("PACT_CACHE_DIR") or str(
+        Path(os.environ.get("XDG_CACHE_HOME") or "~/.cache").expanduser() / "pact")
+    return Path(root).expanduser() / "graphs"
+
+
+def graph_key(policy, rows: int) -> str:
+    """What the exported graph depends on: the weights, the model config, the row count, torch
+    and the opset."""
+    digest = hashlib.sha256(json.dumps(
+        [policy.config.to_dict(), rows, torch.__version__, ONNX_OPSET],
+        sort_keys=True, default=str).encode())
+    for name, tensor in sorted(policy.net.state_dict().items()):
+        digest.update(name.encode())
+        digest.update(tensor.detach().cpu().contiguous().view(-1).view(torch.uint8).numpy())
+    return digest.hexdigest()[:32]
+
+
+def exported_graph(policy, rows: int) -> tuple[SamplingGraph, Path]:
+    """``policy``'s sampling pass for ``rows`` latents as an ONNX file in the graph cache,
+    exported only when no process has exported these weights before (the exporter takes
+    3-6 s at small size; every eval worker, calibration and the robot's policy process would
+    pay it again). Written to a temporary folder and renamed into place, so a reader never sees
+    half a file; the policy directory is never written."""
+    entry = graph_cache_dir() / graph_key(policy, rows)
+    path = entry / "sampling.onnx"
+    if not path.is_file():
+        entry.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{entry.name}.", dir=entry.parent))
+        try:
+            export_onnx(policy, rows, tmp / path.name)
+            try:
+                tmp.rename(entry)
+            except OSError:  # another process got there first: its file is the same graph
+                pass
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    return SamplingGraph(policy.net).eval(), path
+
+
 def compile_graph(policy, rows: int, runtime: str, threads: int):
     """(the SamplingGraph, a session: {name: array} -> chunks) for ``rows`` latents; ``runtime``
     is one of GraphPolicy's."""
-    with tempfile.TemporaryDirectory(prefix="pact-graph-") as tmp:
-        path = Path(tmp) / "sampling.onnx"
-        graph = export_onnx(policy, rows, path)
-        if runtime == "onnxruntime":
-            return graph, OnnxRuntimeSession(path, threads)
-        return graph, OpenVinoSession(path, threads, OPENVINO_PRECISION[runtime])
+    graph, path = exported_graph(policy, rows)
+    if runtime == "onnxruntime":
+        return graph, OnnxRuntimeSession(path, threads)
+    return graph, OpenVinoSession(path, threads, OPENVINO_PRECISION[runtime])
 
 
 class GraphPolicy:
@@ -162,7 +219,7 @@ class GraphPolicy:
     """
 
     def __init__(self, policy, runtime: str, threads: int | None = None):
-        if runtime not in RUNTIMES[1:]:
+        if runtime not in GRAPH_RUNTIMES:
             raise ValueError(f"inference runtime {runtime!r}: expected one of {RUNTIMES}")
         self.policy = policy
         self.runtime = runtime
@@ -198,3 +255,58 @@ class GraphPolicy:
         if not self.policy.is_stochastic:  # (1, K+1, d_a): one chunk, repeated as torch does
             return np.repeat(chunks, inputs.rows, axis=0).astype(np.float32)
         return chunks[0].astype(np.float32)
+
+
+# ---------------------------------------------------------------- controller.inference_runtime=auto
+_AUTO_CHOICES: dict[tuple, tuple[str, str]] = {}
+
+
+def _probe_observation(config, seed: int = 0) -> dict[str, Any]:
+    """A random observation of the policy's input sizes (what ``sample`` takes as keywords)."""
+    rng = np.random.default_rng(seed)
+    size = int(config.image_size)
+    probe: dict[str, Any] = {
+        "image": rng.integers(0, 256, size=(size, size, 3), dtype=np.uint8),
+        "torque": rng.normal(0.0, 2.0, size=int(config.torque_dim))}
+    if config.joint_position_token:
+        probe["joint_position"] = rng.normal(0.0, 0.5, size=int(config.action_dim))
+    if config.torque_change_token:
+        probe["torque_change"] = rng.normal(0.0, 1.0, size=int(config.torque_dim))
+    return probe
+
+
+def choose_runtime(policy, num_samples: int, prior_mean_first: bool = False,
+                   key: Any = None) -> tuple[str, str]:
+    """controller.inference_runtime=auto for the torch ``policy``: (runtime, why).
+
+    ``openvino`` where the package imports and the exported graph's chunks for one probe
+    observation (the same latents) lie within AUTO_TOLERANCE of torch's, else ``torch``. The
+    probe compiles the graph once (3-4 s at small size); ``key`` (e.g. the policy's fingerprint)
+    caches the choice for this process.
+    """
+    cache_key = None if key is None else (key, num_samples, prior_mean_first)
+    if cache_key in _AUTO_CHOICES:
+        return _AUTO_CHOICES[cache_key]
+    try:
+        import openvino  # noqa: F401
+    except ImportError:
+        choice = ("torch", "auto: openvino is not installed")
+    else:
+        members = getattr(policy, "members", [policy])
+        probe = _probe_observation(members[0].config)
+        graph = policy.with_runtime("openvino")
+        graph.prepare(num_samples, prior_mean_first)
+
+        def chunks(p) -> np.ndarray:
+            return p.sample(num_samples=num_samples, generator=torch.Generator().manual_seed(0),
+                            prior_mean_first=prior_mean_first, **probe)
+
+        difference = float(np.max(np.abs(chunks(graph) - chunks(policy))))
+        if np.isfinite(difference) and difference <= AUTO_TOLERANCE:
+            choice = ("openvino", f"auto: openvino float32 within {difference:.1e} of torch")
+        else:
+            choice = ("torch", f"auto: openvino's graph is {difference:.1e} from torch's chunks "
+                               f"(> {AUTO_TOLERANCE:.0e})")
+    if cache_key is not None:
+        _AUTO_CHOICES[cache_key] = choice
+    return choice

@@ -132,10 +132,15 @@ def failure_text(reasons: dict[str, int]) -> str:
     return ", ".join(f"{k} {v}" for k, v in sorted(reasons.items(), key=lambda kv: -kv[1])) or "-"
 
 
-def median_time_to_target(run) -> float | None:
-    """Median over successful trials of the time the box first reached the distance (s)."""
-    times = [t.details.get("time_to_target_s") for t in run.run.trials if t.success]
-    times = [float(x) for x in times if x is not None]
+def median_time_to_target_of_successes(run) -> float | None:
+    """Median over the run's successful trials of their time to target (s, from the partner's
+    onset to the first reach: ``sim.task.time_to_target_s``, each trial's
+    ``details["measures"]``); None where no successful trial has one (results written before
+    the measures, issue 29, have none: a trial's ``details["first_reach_at_s"]``, s after its
+    start, is another idea and never stands in)."""
+    times = [(t.details.get("measures") or {}).get("time_to_target_s")
+             for t in run.run.trials if t.success]
+    times = [float(x) for x in times if x is not None and np.isfinite(float(x))]
     return float(np.median(times)) if times else None
 
 

@@ -8,7 +8,8 @@ same for every condition, and stored in the trial's ``details["measures"]``:
 - ``peak_tau_ext_nm`` / ``rms_tau_ext_nm``: |tau_ext| at joints 2, 4 and 6 (the joints of the
   paper's Fig. 5), the largest value and the root mean square over the rows and those joints;
   also per phase (``_determination``, ``_transport``, ``_hold``; NaN where the phase never came);
-- ``peak_partner_force_n``: the largest |F| the partner's hand put on the box;
+- ``peak_partner_force_n``: the largest |F| the partner's hand put on the box after the lift
+  (the function of that name; the mechanism gate's peak force too);
   ``mean_partner_force_determination_n``: its mean |F| while the direction was being conveyed;
 - ``partner_work_j``: the partner's work on the box, sum of F . v dt (v: the box's velocity,
   finite differences of its recorded positions); ``resisted_work_j``: its negative part, the
@@ -17,7 +18,9 @@ same for every condition, and stored in the trial's ``details["measures"]``:
 - ``conflict_time_s``: time with the partner's force opposing the box's motion, F . v / |v| <
   -``CONFLICT_FORCE_N``, while the box moves faster than ``CONFLICT_MIN_SPEED``;
 - ``time_to_target_s``: from the partner's onset (the first DETERMINATION row, or TRANSPORT
-  where the box was already moving) to the box first at the success distance (NaN: never);
+  where the box was already moving) to the box first at the success distance, whether or not it
+  stayed (NaN: never, or before the onset): ``sim.task.time_to_target_s``, the one definition
+  (the sweep's median and the mechanism gate read the same);
 - ``final_position_error_m``: at the end, how far the box is from the success region, the
   shortfall along the direction and the sideways offset, hypot(max(d - along, 0), perp);
 - ``path_deviation_m``: the largest sideways offset of the box after the lift;
@@ -35,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.task import Phase
+from sim.task import Phase, after_lift, partner_onset_row, time_to_target_s
 
 FIG5_JOINTS = (1, 3, 5)  # 0-based: joints 2, 4 and 6, the rows of the paper's Fig. 5
 # N: a partner force against the box's motion counts as conflict above this: the smallest lead a
@@ -52,12 +55,12 @@ MEASURES: dict[str, tuple[str, str]] = {
     "rms_tau_ext_determination_nm": ("RMS |tau_ext|, determination", "N m"),
     "rms_tau_ext_transport_nm": ("RMS |tau_ext|, transport", "N m"),
     "rms_tau_ext_hold_nm": ("RMS |tau_ext|, hold", "N m"),
-    "peak_partner_force_n": ("peak partner force", "N"),
+    "peak_partner_force_n": ("peak partner force after the lift", "N"),
     "mean_partner_force_determination_n": ("mean partner force, determination", "N"),
     "partner_work_j": ("partner work", "J"),
     "resisted_work_j": ("partner work resisted", "J"),
     "conflict_time_s": ("time in conflict", "s"),
-    "time_to_target_s": ("time to target", "s"),
+    "time_to_target_s": ("time to target (onset to first reach)", "s"),
     "final_position_error_m": ("final position error", "m"),
     "path_deviation_m": ("path deviation", "m"),
     "pad_jerk_rms": ("pad jerk RMS", "m/s^3"),
@@ -70,6 +73,14 @@ def _tau_stats(torque: np.ndarray) -> tuple[float, float]:
         return float("nan"), float("nan")
     selected = np.abs(torque[:, FIG5_JOINTS])
     return float(selected.max()), float(np.sqrt(np.mean(selected ** 2)))
+
+
+def peak_partner_force_n(phase: np.ndarray, human_force: np.ndarray) -> float:
+    """The largest |F| (N) the partner's hand put on the box after the lift (phase (T,),
+    human_force (T, 3) N: a trace's rows); NaN without such rows. The lift and the approach
+    before it load the box alike in every condition, so they count for nothing here."""
+    magnitude = np.linalg.norm(np.asarray(human_force, dtype=float), axis=1)[after_lift(phase)]
+    return float(magnitude.max()) if magnitude.size else float("nan")
 
 
 def trial_measures(trace: dict[str, np.ndarray], direction_vector: np.ndarray,
@@ -91,9 +102,9 @@ def trial_measures(trace: dict[str, np.ndarray], direction_vector: np.ndarray,
     for name, code in PHASES.items():
         _, out[f"rms_tau_ext_{name}_nm"] = _tau_stats(torque[phase == int(code)])
 
-    after = np.flatnonzero(phase >= int(Phase.PAUSE))  # after the scheduled lift
+    after = np.flatnonzero(after_lift(phase))  # after the scheduled lift
     magnitude = np.linalg.norm(force, axis=1)
-    out["peak_partner_force_n"] = float(magnitude[after].max()) if after.size else float("nan")
+    out["peak_partner_force_n"] = peak_partner_force_n(phase, force)
     determination = phase == int(Phase.DETERMINATION)
     out["mean_partner_force_determination_n"] = (float(magnitude[determination].mean())
                                                  if determination.any() else float("nan"))
@@ -112,12 +123,8 @@ def trial_measures(trace: dict[str, np.ndarray], direction_vector: np.ndarray,
     else:
         out["partner_work_j"] = out["resisted_work_j"] = out["conflict_time_s"] = float("nan")
 
-    onset = np.flatnonzero(phase >= int(Phase.DETERMINATION))  # (a box already moving skips it)
-    displacement = np.asarray(trace["box_displacement"], dtype=float)
-    reached = np.flatnonzero((displacement >= success_distance) & (phase >= int(Phase.PAUSE)))
-    out["time_to_target_s"] = (float((reached[0] - onset[0]) * dt)
-                               if onset.size and reached.size and reached[0] >= onset[0]
-                               else float("nan"))
+    out["time_to_target_s"] = time_to_target_s(phase, trace["box_displacement"],
+                                               success_distance, obs_hz)
     if after.size:
         reference = box[after[0]]
         offset = box[after] - reference
@@ -150,17 +157,16 @@ def measures_of_env(env, trace: dict[str, np.ndarray]) -> dict[str, float]:
 
 def fig5_series(trace: dict[str, np.ndarray], obs_hz: float, before_s: float = 2.0,
                 after_s: float = 6.0) -> dict[str, Any] | None:
-    """|tau_ext| at joints 2, 4, 6 on a time axis aligned at the partner's onset (the first
-    DETERMINATION row), from ``before_s`` before to ``after_s`` after, NaN past the trial's
-    end: one trial's rows of the Fig. 5 plot. None if the onset never came."""
-    phase = np.asarray(trace["phase"]).astype(int)
-    onset = np.flatnonzero(phase >= int(Phase.DETERMINATION))
-    if not onset.size:
+    """|tau_ext| at joints 2, 4, 6 on a time axis aligned at the partner's onset
+    (``sim.task.partner_onset_row``), from ``before_s`` before to ``after_s`` after, NaN past
+    the trial's end: one trial's rows of the Fig. 5 plot. None if the onset never came."""
+    onset = partner_onset_row(trace["phase"])
+    if onset is None:
         return None
     before, after = int(round(before_s * obs_hz)), int(round(after_s * obs_hz))
     torque = np.abs(np.asarray(trace["external_torque"], dtype=float)[:, FIG5_JOINTS])
     series = np.full((before + after, len(FIG5_JOINTS)), np.nan)
-    start = onset[0] - before
+    start = onset - before
     for row in range(before + after):
         source = start + row
         if 0 <= source < len(torque):

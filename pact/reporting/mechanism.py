@@ -9,8 +9,8 @@ written in), paired by partner seed across conditions:
    least 0.25, exact McNemar p < 0.05.
 2. ``compliance_costs``: the correct follower at low gains pays a cost against high gains; the
    cost is named (the pad's sag while holding the box, its deflection while carrying, the time
-   to target) with its paired mean difference and 95 % interval; measurable when the interval
-   lies above 0.
+   to target from the partner's onset to the first reach) with its paired mean difference and
+   95 % interval; measurable when the interval lies above 0.
 3. ``oracle_at_least_best_fixed``: for every follower, the phase oracle's successes >= the best
    fixed profile's.
 4. ``late_follower_backward_like_others``: the correct follower 0.5 s late, at every gain
@@ -27,13 +27,26 @@ import numpy as np
 
 from pact.common.results import TrialResult, mcnemar_exact, paired_discordance, summarise
 from pact.reporting.markdown import render_table
+from pact.reporting.measures import MEASURES
 
 # left_target (harness v3): the box reached the target and was carried off it (a misread end)
 PHYSICAL_FAILURES = ("torque_limit", "wrong_direction", "left_target")
 PLAN_ERROR_FOLLOWERS = ("late_", "wrong_", "hold_", "misread_")  # follower name prefixes
 COSTS = {"pause_sag_mm": ("pad sag holding the box", 1.0, "mm"),
          "carry_deflection_mm": ("pad deflection carrying", 1.0, "mm"),
-         "time_to_target_s": ("time to target", 1.0, "s")}
+         "time_to_target_s": (MEASURES["time_to_target_s"][0], 1.0, "s")}
+PEAK_FORCE = "peak_partner_force_n"  # the measures' own (pact.reporting.measures)
+# metric -> the key rows written before it was renamed carry it under (peak_human_force_n: the
+# same idea taken over every row, the approach and the lift included)
+LEGACY_METRICS = {PEAK_FORCE: "peak_human_force_n"}
+
+
+def metric(row: dict[str, Any], key: str) -> float:
+    """A mechanism row's metric ``key`` (NaN where the row has none), also from rows written
+    under its former name (``LEGACY_METRICS``)."""
+    metrics = row["metrics"]
+    value = metrics.get(key, metrics.get(LEGACY_METRICS.get(key, key)))
+    return float("nan") if value is None else float(value)
 
 
 def row_trial(row: dict[str, Any]) -> TrialResult:
@@ -48,9 +61,9 @@ def _physical(trial: TrialResult) -> bool:
 
 def _paired_difference(a: list[dict], b: list[dict], key: str) -> dict[str, Any]:
     """Mean of a - b over seeds where both are finite, with a normal 95 % interval."""
-    by_seed = {r["seed"]: r["metrics"][key] for r in b}
-    diffs = np.array([r["metrics"][key] - by_seed[r["seed"]] for r in a
-                      if r["seed"] in by_seed and math.isfinite(r["metrics"][key])
+    by_seed = {r["seed"]: metric(r, key) for r in b}
+    diffs = np.array([metric(r, key) - by_seed[r["seed"]] for r in a
+                      if r["seed"] in by_seed and math.isfinite(metric(r, key))
                       and math.isfinite(by_seed[r["seed"]])])
     if diffs.size < 2:
         return {"n": int(diffs.size), "mean": float("nan"), "ci95": [float("nan")] * 2}
@@ -123,14 +136,15 @@ def premise_checks(conditions: list[dict], trials: dict[str, list[TrialResult]],
 
 
 def _mean(rows: list[dict], key: str) -> float:
-    values = [r["metrics"][key] for r in rows if math.isfinite(r["metrics"][key])]
+    values = [v for v in (metric(r, key) for r in rows) if math.isfinite(v)]
     return float(np.mean(values)) if values else float("nan")
 
 
 def mechanism_markdown(result: dict[str, Any]) -> str:
     directions = result["directions"]
     header = ["condition", *directions, "total", "Wilson 95 %", "failures",
-              *(f"{label} ({unit})" for label, _, unit in COSTS.values()), "peak hand force (N)"]
+              *(f"{label} ({unit})" for label, _, unit in COSTS.values()),
+              f"{MEASURES[PEAK_FORCE][0]} (N)"]
     table = []
     for condition in result["conditions"]:
         rows = [r for r in result["rows"] if r["condition"] == condition["name"]]
@@ -141,7 +155,7 @@ def mechanism_markdown(result: dict[str, Any]) -> str:
         table.append([condition["name"], *(summary.by_direction[d].fraction() for d in directions),
                       summary.average.fraction(), f"[{lo:.2f}, {hi:.2f}]", failures or "-",
                       *(f"{_mean(rows, k) * scale:.1f}" for k, (_, scale, _) in COSTS.items()),
-                      f"{_mean(rows, 'peak_human_force_n'):.1f}"])
+                      f"{_mean(rows, PEAK_FORCE):.1f}"])
     out = [f"# Mechanism gate: human={result['human_model']}, sim={result['sim']}", "",
            f"{result['trials_per_direction']} trials per direction per condition, the same "
            "partner seeds in every condition; scripted followers only (no learned policy).", "",
@@ -187,12 +201,12 @@ def plot_mechanism(result: dict[str, Any], path: Path) -> Path:
         for g in gains:
             rows = [r for r in result["rows"] if r["condition"] == f"{follower}@{g}"]
             rates.append(np.mean([bool(r["success"]) for r in rows]) if rows else np.nan)
-            forces.append(_mean(rows, "peak_human_force_n") if rows else np.nan)
+            forces.append(_mean(rows, PEAK_FORCE) if rows else np.nan)
         axes[0].plot(gains, rates, marker="o", label=follower)
         axes[1].plot(gains, forces, marker="o", label=follower)
     axes[0].set(ylabel="success rate", xlabel="gains (stiffness profile)", ylim=(-0.05, 1.05),
                 title="outcome vs stiffness and plan error")
-    axes[1].set(ylabel="mean peak partner force on the box (N)",
+    axes[1].set(ylabel="mean peak partner force on the box after the lift (N)",
                 xlabel="gains (stiffness profile)", title="force vs stiffness and plan error")
     axes[0].legend(title="follower (plan error)", fontsize=8)
     for ax in axes:

@@ -28,6 +28,10 @@ from pact.reporting.inputs import EvalRun, load_results
 from pact.reporting.markdown import render_table
 from pact.reporting.stats import format_interval, wilson_interval
 
+# the harness's peak (any joint, every 2 ms tick, the whole trial), not the measures' j2/4/6 one
+MEAN_PEAK_TORQUE_COLUMN = "mean peak abs(tau_ext), any joint (N m)"
+MEDIAN_TIME_TO_TARGET_COLUMN = "median time to target, successes (s, onset to first reach)"
+
 
 @dataclass
 class SweepRun:
@@ -127,14 +131,14 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
                     or "")
     tests = comparison.paired_tests(done, swept, reference) if reference else {}
     columns = ["Run", *swept, *(d.capitalize() for d in directions), "Avg. rate", "Wilson 95 %",
-               "mean peak abs(tau_ext) (N m)", "median time to target (s)",
+               MEAN_PEAK_TORQUE_COLUMN, MEDIAN_TIME_TO_TARGET_COLUMN,
                "median inference (ms)", "failures"]
     if tests:
         columns.append(f"vs {reference}: only this / only it, McNemar p")
     rows = []
     for r in done:
         s = r.summary
-        time_to_target = comparison.median_time_to_target(r)
+        time_to_target = comparison.median_time_to_target_of_successes(r)
         inference_ms = comparison.median_inference_ms(r)
         rows.append([r.name, *(str(r.overrides.get(k, "-")) for k in swept),
                      *(s.by_direction[d].fraction() if d in s.by_direction else "-"
@@ -199,7 +203,9 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
                   "successes": r.summary.total.successes, "trials": r.summary.total.trials,
                   "rate": r.summary.total.rate, "wilson95": list(r.summary.total.wilson95),
                   "mean_peak_abs_external_torque": r.summary.mean_peak_torque,
-                  "median_time_to_target_s": comparison.median_time_to_target(r),
+                  # before: median_time_to_target_s, over s after the start (another idea)
+                  "median_time_to_target_of_successes_s":
+                      comparison.median_time_to_target_of_successes(r),
                   "median_inference_latency_ms": comparison.median_inference_ms(r),
                   "failure_reasons": dict(r.summary.failure_reasons),
                   "paired_vs_reference": tests.get(r.name),
@@ -282,7 +288,7 @@ def plot_sweep(runs: list[SweepRun], swept: list[str], path: Path) -> Path:
         axes[0, col].set_ylabel("success rate")
         axes[0, col].set_title(key)
         axes[1, col].plot(x, peak, "s-", color="tab:red")
-        axes[1, col].set_ylabel("mean peak |tau_ext| (N m)")
+        axes[1, col].set_ylabel("mean peak |tau_ext|, any joint (N m)")
         axes[1, col].set_xlabel(key)
         if not numeric:
             for ax in axes[:, col]:

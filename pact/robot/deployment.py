@@ -129,7 +129,7 @@ def run(cfg: DictConfig) -> Path:
                           bridge.inference_timeout_s,
                           prior_mean_first=controller["execute"] == "prior_mean",
                           extra_latency_s=bridge.policy_extra_latency_s,
-                          runtime=str(controller.get("inference_runtime", "torch")))
+                          runtime=str(controller.get("inference_runtime", "auto")))
 
     def end_reason() -> tuple[str, str] | None:
         if stops.count:
@@ -154,14 +154,14 @@ def run(cfg: DictConfig) -> Path:
               f"policy {policy_path} (pid {policy.pid})", file=sys.stderr, flush=True)
         try:
             run_episode(robot, runtime, spec, recorder)
-        except Exception as err:  # noqa: BLE001: released and recorded below, then raised
+        except Exception as err:  # any error: released and recorded below, then raised
             if math.isnan(robot.t0_ms):
                 raise  # refused before the motion: nothing moved, nothing to record
             error = err
             robot._end("exception", f"{type(err).__name__}: {err}")
         try:
             robot.release(gains, bridge.release_s)
-        except Exception as err:  # noqa: BLE001: the record still gets written
+        except Exception as err:  # any error: the record still gets written
             error = error or err
             robot._end("exception", f"release: {type(err).__name__}: {err}")
     finally:
@@ -172,6 +172,8 @@ def run(cfg: DictConfig) -> Path:
         for s, handler in previous.items():
             signal.signal(s, handler)
     result = TrialResult.from_outcome(spec, robot.outcome(), runtime.summary())  # released
+    result.details["inference_runtime"] = policy.runtime  # what sampled, and why
+    result.details["inference_runtime_choice"] = policy.runtime_choice
     out = write_records(cfg, bridge, policy_path, robot, runtime, recorder, result, config)
     if error is not None:
         raise error

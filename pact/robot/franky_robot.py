@@ -29,6 +29,10 @@ What it guards (each with a message naming the value at fault):
   Ctrl-C, a dead policy process) ends the trial at the step's end; ``stop_now()`` (a second
   Ctrl-C) ends it at the next tick and the motion is stopped at once instead of released.
 
+On stderr, while the trial runs: ``pact.deploy: <N> steps recorded, <t> s of robot time`` once
+a second of the robot's time, and ``pact.deploy: trial ended (<cause>) after <N> steps; releasing
+...`` when the release starts (the operator's view of a running trial; the tests wait on them).
+
 ``dry_run``: no motion is ever started; the state, camera, policy and gains all run and are
 recorded, and ``apply_tick`` only paces.
 """
@@ -36,6 +40,7 @@ recorded, and ``apply_tick`` only paces.
 from __future__ import annotations
 
 import math
+import sys
 import time
 from collections.abc import Callable
 from typing import Any
@@ -253,6 +258,9 @@ class FrankyRobot:
             self.gains_readback.append(np.asarray(self.timing["gains_ticks"][-1]))
         self.step += 1
         obs, info = self._observe()
+        if self.step % max(1, round(self.obs_hz)) == 0:  # once a second of the robot's time
+            print(f"pact.deploy: {self.step} steps recorded, {info['time']:.1f} s of robot time",
+                  file=sys.stderr, flush=True)
         if self.cause is None:
             lost_ms = info["robot_time_ms"] - self._last_frame_ms
             if lost_ms > 1000.0 * self.cfg.camera_lost_s:
@@ -280,6 +288,10 @@ class FrankyRobot:
         """Hold the last valid target and slew the gains to the low profile, then end the
         motion; a second stop signal or a motion already ended cuts it short."""
         ticks = max(1, int(math.ceil(seconds * self.control_hz)))
+        if self.motion is not None:
+            print(f"pact.deploy: trial ended ({self.cause or 'duration'}) after {self.step} "
+                  f"steps; releasing to the low profile over {seconds} s", file=sys.stderr,
+                  flush=True)
         try:
             for _ in range(ticks):
                 if self.motion is None or not self.robot.is_in_control:

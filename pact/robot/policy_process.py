@@ -19,7 +19,8 @@ is the bridge's to handle (release, then stop), never a dead policy mid-release.
 
 Wire format: each message is an 8-byte little-endian length and a pickle (protocol 5). A request
 is ``("sample", id, image, tau_ext, q, torque_change)``; an answer ``(id, chunks or error text,
-compute seconds)``. The worker's first message is ``{"ready": True, "pid": ..., "stats": ...}``.
+compute seconds)``. The worker's first message is ``{"ready": True, "pid": ..., "stats": ...,
+"runtime": ..., "runtime_choice": ...}``.
 Run the worker by hand with ``python -m pact.robot.policy_process <policy dir> <M> <seed>
 [<prior-mean first 0|1> [<extra latency s>]]``; the extra latency
 (``robot.policy_extra_latency_s``) rehearses a slow policy against franky-sim.
@@ -102,7 +103,7 @@ class RemotePolicy:
     def __init__(self, policy_dir: str | Path, num_samples: int, seed: int,
                  timeout_s: float, start_timeout_s: float = 180.0,
                  prior_mean_first: bool = False, extra_latency_s: float = 0.0,
-                 runtime: str = "torch") -> None:
+                 runtime: str = "auto") -> None:
         self.timeout_s = float(timeout_s)
         command = [sys.executable, "-m", "pact.robot.policy_process", str(policy_dir),
                    str(int(num_samples)), str(int(seed)), str(int(prior_mean_first)),
@@ -122,6 +123,9 @@ class RemotePolicy:
             raise PactError(f"policy={policy_dir}: {hello}")
         self.pid = int(hello["pid"])
         self.stats = NormStats.from_dict(hello["stats"], f"{policy_dir} stats")
+        # what samples (controller.inference_runtime=auto resolved in the worker) and why
+        self.runtime = str(hello.get("runtime", runtime))
+        self.runtime_choice = str(hello.get("runtime_choice", ""))
         self.num_samples = int(num_samples)
         self._next_id = 0
         self._waiting: set[int] = set()  # ids sent and not yet answered
@@ -231,21 +235,30 @@ def main(argv: list[str]) -> None:
     policy_dir, num_samples, seed = argv[0], int(argv[1]), int(argv[2])
     prior_mean_first = len(argv) > 3 and argv[3] == "1"  # controller.execute=prior_mean
     extra_latency_s = float(argv[4]) if len(argv) > 4 else 0.0  # a rehearsal's slow policy
-    runtime = argv[5] if len(argv) > 5 else "torch"  # controller.inference_runtime
+    runtime = argv[5] if len(argv) > 5 else "auto"  # controller.inference_runtime
     import torch
 
     from pact.model import load_policy
 
     torch.set_num_threads(1)  # measured: one thread beats two on small shared CPUs
     try:
-        policy = load_policy(policy_dir, runtime=runtime)
+        why = f"controller.inference_runtime={runtime}"
+        if runtime == "auto":  # OpenVINO where it matches torch (pact.model.graph)
+            from pact.model.graph import choose_runtime
+
+            policy = load_policy(policy_dir)
+            runtime, why = choose_runtime(policy, num_samples, prior_mean_first)
+            policy = policy if runtime == "torch" else policy.with_runtime(runtime)
+        else:
+            policy = load_policy(policy_dir, runtime=runtime)
         # a graph runtime compiles before "ready", not at the first request
         policy.prepare(num_samples, prior_mean_first)
     except (OSError, ValueError, ImportError) as err:
         _write(out, f"cannot load the policy: {err}")
         return
     generator = torch.Generator().manual_seed(seed)
-    _write(out, {"ready": True, "pid": os.getpid(), "stats": policy.stats.to_dict()})
+    _write(out, {"ready": True, "pid": os.getpid(), "stats": policy.stats.to_dict(),
+                 "runtime": runtime, "runtime_choice": why})
     stdin = sys.stdin.buffer
     while True:
         header = stdin.read(_HEADER.size)

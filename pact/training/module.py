@@ -51,9 +51,9 @@ class PolicyModule(pl.LightningModule):
         self.save_hyperparameters()
         if scheduler not in SCHEDULERS:
             raise ValueError(f"trainer.scheduler={scheduler!r}: expected one of {SCHEDULERS}")
-        if attention_kernel not in ATTENTION_KERNELS:
+        if attention_kernel not in ATTENTION_KERNELS[1:]:  # auto is resolved by build_module
             raise ValueError(f"trainer.attention_kernel={attention_kernel!r}: expected one of "
-                             f"{ATTENTION_KERNELS}")
+                             f"{ATTENTION_KERNELS[1:]}")
         self.model_config = ModelConfig.from_dict(model)
         self.stats = NormStats.from_dict(stats, source="PolicyModule stats")
         check_stats_match(self.model_config, self.stats, "PolicyModule stats")

@@ -34,6 +34,7 @@ from pact.common.layout import (
 )
 from pact.common.loggers import lightning_logger
 from pact.common.utils import atomic_write_json, config_hash, git_commit, read_json, to_container
+from pact.training.precision import resolved_trainer
 
 log = logging.getLogger(__name__)
 TRAIN_INFO = TRAIN_RECORD_NAME
@@ -46,7 +47,7 @@ def run_dir_of(cfg: DictConfig) -> Path:
 
 def train_hash(cfg: DictConfig, dataset_hash: str) -> str:
     """What decides the trained weights: model, optimisation, the data and the seed."""
-    trainer = {k: v for k, v in to_container(cfg.trainer).items()
+    trainer = {k: v for k, v in resolved_trainer(to_container(cfg.trainer)).items()
                if k not in ("progress_bar", "num_workers", "checkpoint_every_n_steps",
                             "accelerator", "devices", "strategy", "num_nodes")}
     if trainer.get("init_from"):  # the starting weights, by what trained them (or their path)
@@ -138,7 +139,8 @@ def train_ensemble(cfg: DictConfig) -> Path:
                         f"model.kind={cfg.model.kind}")
     members = _members(cfg)
     paths = [run(member, run_dir) for member, run_dir in members]
-    out = save_ensemble(resolve_policy_path(cfg), paths, [int(m.seed) for m, _ in members])
+    out = save_ensemble(resolve_policy_path(cfg, reading=False), paths,
+                        [int(m.seed) for m, _ in members])
     print(f"policy: {out}")
     return out
 
@@ -162,7 +164,9 @@ def run(cfg: DictConfig, run_dir: Path | None = None) -> Path:
 
     pl.seed_everything(int(cfg.seed), workers=True, verbose=False)
     datamodule = EpisodeDataModule(cfg)
-    trainer_cfg = to_container(cfg.trainer)
+    trainer_cfg = resolved_trainer(to_container(cfg.trainer))  # auto precision resolved
+    print(f"training at precision {trainer_cfg['precision']}, attention "
+          f"{trainer_cfg['attention_kernel']}", flush=True)
     try:
         module = build_module(to_container(cfg.model), trainer_cfg, datamodule.stats,
                               seed=int(cfg.seed))
@@ -176,7 +180,8 @@ def run(cfg: DictConfig, run_dir: Path | None = None) -> Path:
     ckpt_path = _resume_checkpoint(cfg, run_dir, digest)
     commit = git_commit()  # the code that trains, read before the long fit
     atomic_write_json(run_dir / "run.json", {"config_hash": digest, "commit": commit,
-                                             "config": to_container(cfg)})
+                                             "config": {**to_container(cfg),
+                                                        "trainer": trainer_cfg}})
     start = time.perf_counter()
     trainer.fit(module, datamodule=datamodule, ckpt_path=ckpt_path)
     wall = time.perf_counter() - start

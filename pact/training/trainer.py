@@ -18,6 +18,7 @@ from pact.config.stages import TrainerConfig
 from pact.data.stats import NormStats
 from pact.training.callbacks import CurriculumCallback, SampledChunkPlotCallback
 from pact.training.module import PolicyModule
+from pact.training.precision import resolved_trainer
 
 # Keys of the trainer section (batch_size and num_workers go to the data module).
 TRAINER_KEYS = {f.name for f in fields(TrainerConfig)}
@@ -36,6 +37,7 @@ def check_trainer_config(trainer_cfg: dict[str, Any]) -> None:
 def build_module(model_cfg: dict[str, Any], trainer_cfg: dict[str, Any], stats: NormStats,
                  seed: int = 0) -> PolicyModule:
     check_trainer_config(trainer_cfg)
+    trainer_cfg = resolved_trainer(trainer_cfg)  # trainer.precision / attention_kernel=auto
     max_steps = int(trainer_cfg["max_steps"])
     # KL warm-up clipped like the LR warm-up, so short runs still end at the full beta; none
     # when fine-tuning, whose prior and posterior are already trained together.
@@ -54,6 +56,7 @@ def build_trainer(trainer_cfg: dict[str, Any], run_dir: str | Path, logger: Any 
                   extra_callbacks: list[pl.Callback] | None = None) -> pl.Trainer:
     """A Trainer with the curriculum, step checkpoints (``run_dir/checkpoints``), sample plots."""
     check_trainer_config(trainer_cfg)
+    trainer_cfg = resolved_trainer(trainer_cfg)
     from lightning.pytorch.callbacks import ModelCheckpoint
 
     run_dir = Path(run_dir)

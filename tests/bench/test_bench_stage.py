@@ -81,7 +81,11 @@ def test_smoke_bench_writes_every_field(tmp_path: Path) -> None:
         assert _positive(training["samples_per_s"]) and _positive(training["peak_rss_mb"])
         assert training["batch_size"] >= 1
         assert set(training["candidates"]) == {"bf16_mixed", "explicit_attention",
-                                               "bf16_mixed_explicit_attention", "no_dropout"}
+                                               "bf16_mixed_explicit_attention", "no_dropout",
+                                               "defaults"}
+        # the baseline is the paper's float32 step; the defaults row says what auto chose
+        assert training["precision"] == "32-true"
+        assert training["defaults"]["precision"] in ("bf16-mixed", "32-true")
         for name, step in training["candidates"].items():
             _check_summary(step, f"training.{size}.candidates.{name}")
     assert "1" in sections["inference"]["smoke"]["thread_sweep_batched"]  # the run's own size
@@ -103,13 +107,15 @@ def test_smoke_bench_writes_every_field(tmp_path: Path) -> None:
         assert roof["torch_roofline_ratio"] == pytest.approx(peaks["float32"]
                                                              / roof["achieved_gmacs_per_s"])
         assert set(speed["candidates"]) == {"bf16_autocast", "bf16_weights", "int8_dynamic",
-                                            "onnxruntime", "openvino", "openvino_bf16"}
+                                            "onnxruntime", "openvino", "openvino_bf16",
+                                            "defaults"}
+        assert speed["defaults"]["inference_runtime"] in ("openvino", "torch")
         for name, candidate in speed["candidates"].items():
             _check_summary(candidate, f"speed.{size}.{name}")
             assert candidate["prepare_s"] >= 0
             # a float32 graph on another runtime stays within rounding of torch; a lower
             # precision moves the chunks; the flag follows the stated tolerance
-            if name in ("onnxruntime", "openvino"):
+            if name in ("onnxruntime", "openvino", "defaults"):
                 assert candidate["max_abs_dq_rad"] < 1e-4 and candidate["within_tolerance"]
                 assert candidate["roofline_ratio"] == pytest.approx(
                     peaks[machine] / candidate["achieved_gmacs_per_s"])
@@ -266,17 +272,17 @@ def test_multiply_adds_are_counted_in_inference_mode() -> None:
     assert pass_multiply_adds(call) == 5 * 4 * 3
 
 
-def test_readme_command_line_names_no_machine_path() -> None:
+def test_tables_command_line_names_no_machine_path() -> None:
     from pact.benchmarks.suite import command_line
 
     assert command_line(["preset=small", "bench.speed_policy=/home/me/outputs/policy",
-                         "paths.output_dir=/tmp/x", "bench.readme=README.md",
+                         "paths.output_dir=/tmp/x", "bench.tables_md=docs/results/performance.md",
                          "bench.sizes=[small,paper]"]) == (
         "python -m pact.bench preset=small bench.speed_policy=<path> bench.sizes=[small,paper]")
 
 
-def test_readme_block_is_rewritten_and_only_it(tmp_path: Path) -> None:
-    from pact.benchmarks.table import README_BEGIN, README_END, write_readme_block
+def test_tables_block_is_rewritten_and_only_it(tmp_path: Path) -> None:
+    from pact.benchmarks.table import TABLES_BEGIN, TABLES_END, write_tables_block
 
     report = {"commit": "abc1234", "created": "2026-12-24T00:00:00+00:00",
               "machine": {"cpu_model": "CPU", "cpu_count": 2, "torch_threads": 1,
@@ -285,23 +291,24 @@ def test_readme_block_is_rewritten_and_only_it(tmp_path: Path) -> None:
                   "median": 3.0, "p90": 4.0, "unit": "us"}},
                   "observe_per_inference": {"median": 1.0, "p90": 2.0, "unit": "us"}}},
               "memory_peak_rss_mb": {"control": 100.0}, "goals": []}
-    readme = tmp_path / "README.md"
-    readme.write_text(f"# top\n{README_BEGIN}\nold table\n{README_END}\n## after\n")
-    write_readme_block(str(readme), report, "python -m pact.bench")
-    text = readme.read_text()
-    assert text.startswith("# top\n") and text.endswith(f"{README_END}\n## after\n")
-    assert "old table" not in text and "| control | tick + impedance law, settled_plain | 3 |" in text
+    doc = tmp_path / "performance.md"
+    doc.write_text(f"# top\n{TABLES_BEGIN}\nold table\n{TABLES_END}\n## after\n")
+    write_tables_block(str(doc), report, "python -m pact.bench")
+    text = doc.read_text()
+    assert text.startswith("# top\n") and text.endswith(f"{TABLES_END}\n## after\n")
+    assert "old table" not in text
+    assert "| control | tick + impedance law, settled_plain | 3 |" in text
     assert "`python -m pact.bench` at commit abc1234" in text
-    write_readme_block(str(readme), report, "python -m pact.bench")
-    assert readme.read_text() == text  # idempotent
+    write_tables_block(str(doc), report, "python -m pact.bench")
+    assert doc.read_text() == text  # idempotent
     # a figure's own | never splits its markdown cell
     report["sections"]["control"]["cases"] = {"a |b| c": {"median": 1.0, "p90": 2.0, "unit": "us"}}
-    write_readme_block(str(readme), report, "python -m pact.bench")
-    assert "| control | tick + impedance law, a \\|b\\| c | 1 | 2 | us |" in readme.read_text()
+    write_tables_block(str(doc), report, "python -m pact.bench")
+    assert "| control | tick + impedance law, a \\|b\\| c | 1 | 2 | us |" in doc.read_text()
     bare = tmp_path / "NOTES.md"
     bare.write_text("no markers\n")
     with pytest.raises(PactError, match="NOTES.md"):
-        write_readme_block(str(bare), report, "python -m pact.bench")
+        write_tables_block(str(bare), report, "python -m pact.bench")
     assert bare.read_text() == "no markers\n"  # nothing lost
 
 

@@ -6,12 +6,12 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 from data_test_utils import HERE, ROOT, make_cfg, store_files
 from omegaconf import OmegaConf
+from waiting import WAIT_S, wait_until
 
 from pact.data.manifest import read_manifest
 from pact.experiment.collection import collect
@@ -52,11 +52,10 @@ def test_killed_collect_resumes_to_identical_store(
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     store = tmp_path / "killed" / "data" / "unit"
     try:
-        deadline = time.monotonic() + 60
-        while _episodes_listed(store) < 3:
-            assert process.poll() is None, process.communicate()[1].decode()
-            assert time.monotonic() < deadline, "the collector made no progress"
-            time.sleep(0.02)
+        wait_until(lambda: _episodes_listed(store) >= 3, WAIT_S,
+                   "the collector to list 3 episodes", process=process,
+                   details=lambda: (process.communicate()[1].decode()
+                                    if process.poll() is not None else ""))
         process.send_signal(sig)
         process.wait(timeout=30)
     finally:

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from runtimes import on_reference_runtime
 
 ROOT = Path(__file__).resolve().parents[2]
 VERBS = ["collect", "train", "calibrate", "eval", "report", "pipeline", "bench"]
@@ -16,7 +17,8 @@ VERBS = ["collect", "train", "calibrate", "eval", "report", "pipeline", "bench"]
 def run_pact(verb: str, *overrides: str, tmp_path: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "WANDB_MODE": "offline", "HYDRA_FULL_ERROR": "0"}
     return subprocess.run(
-        [sys.executable, "-m", f"pact.{verb}", *overrides, f"paths.output_dir={tmp_path}"],
+        [sys.executable, "-m", f"pact.{verb}", *on_reference_runtime(overrides),
+         f"paths.output_dir={tmp_path}"],
         cwd=ROOT, capture_output=True, text=True, env=env, timeout=120,
     )
 

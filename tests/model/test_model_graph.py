@@ -1,5 +1,6 @@
 """controller.inference_runtime (pact/model/graph.py): the exported sampling graph on ONNX Runtime
-and OpenVINO gives the torch policy's chunks, from the same latents, within float32 rounding."""
+and OpenVINO gives the torch policy's chunks (the reference), from the same latents, within
+AUTO_TOLERANCE (float32 rounding); ``auto`` takes OpenVINO only where that holds."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import torch
 from model_test_utils import fake_stats, tiny_config
 
 from pact.model.ensemble import EnsemblePolicy
-from pact.model.graph import GraphPolicy
+from pact.model.graph import AUTO_TOLERANCE, GraphPolicy, choose_runtime
 from pact.model.policy import Policy, load_policy, save_policy
 from pact.model.policy_net import PolicyNet
 
@@ -24,6 +25,18 @@ def _policy(kind: str = "cvae", seed: int = 0, **model) -> Policy:
     config = tiny_config(kind, **model)
     torch.manual_seed(seed)
     return Policy(PolicyNet(config), fake_stats(config))
+
+
+def _without_openvino(monkeypatch) -> None:
+    """As on a machine where the openvino package is missing."""
+    real_import = builtins.__import__
+
+    def no_openvino(name, *args, **kwargs):
+        if name == "openvino":
+            raise ImportError("no openvino here")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_openvino)
 
 
 def _sample(policy, **kwargs) -> np.ndarray:
@@ -41,12 +54,12 @@ def test_runtime_matches_torch(runtime, kind, tokens, prior_mean_first):
     graph = policy.with_runtime(runtime)
     got = _sample(graph, prior_mean_first=prior_mean_first, **inputs)
     assert got.shape == expected.shape == (4 + prior_mean_first, 6, 3)
-    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-5)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=AUTO_TOLERANCE)
     # A second call reuses the compiled graph and still follows the generator.
     assert list(graph._compiled) == [5 if prior_mean_first and kind == "cvae" else
                                      4 if kind == "cvae" else 1]
     np.testing.assert_allclose(_sample(graph, prior_mean_first=prior_mean_first, **inputs),
-                               expected, rtol=0, atol=1e-5)
+                               expected, rtol=0, atol=AUTO_TOLERANCE)
     # Everything but sample is the torch policy's.
     assert graph.stats is policy.stats and graph.chunk_size == policy.chunk_size
 
@@ -56,7 +69,7 @@ def test_load_policy_with_a_runtime_and_an_ensemble(tmp_path):
     save_policy(policy.net, policy.stats, tmp_path / "cvae")
     loaded = load_policy(tmp_path / "cvae", runtime="openvino")
     assert isinstance(loaded, GraphPolicy)
-    np.testing.assert_allclose(_sample(loaded), _sample(policy), rtol=0, atol=1e-5)
+    np.testing.assert_allclose(_sample(loaded), _sample(policy), rtol=0, atol=AUTO_TOLERANCE)
 
     members = [_policy("deterministic", seed=s) for s in (1, 2)]
     ensemble = EnsemblePolicy(members)
@@ -64,7 +77,7 @@ def test_load_policy_with_a_runtime_and_an_ensemble(tmp_path):
     graphs.prepare(2)
     assert all(list(m._compiled) == [1] for m in graphs.members)
     np.testing.assert_allclose(graphs.sample(IMAGE, TORQUE, 2), ensemble.sample(IMAGE, TORQUE, 2),
-                               rtol=0, atol=1e-5)
+                               rtol=0, atol=AUTO_TOLERANCE)
 
 
 def test_bad_runtimes_are_refused(tmp_path, monkeypatch):
@@ -79,15 +92,8 @@ def test_bad_runtimes_are_refused(tmp_path, monkeypatch):
     with pytest.raises(ValueError, match=r"inference_runtime='tensorrt'"):
         ControllerConfig(inference_runtime="tensorrt")
 
-    real_import = builtins.__import__
-
-    def no_openvino(name, *args, **kwargs):
-        if name == "openvino":
-            raise ImportError("no openvino here")
-        return real_import(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", no_openvino)
-    with pytest.raises(ImportError, match=r"'openvino' needs the openvino package .*runtimes"):
+    _without_openvino(monkeypatch)
+    with pytest.raises(ImportError, match=r"'openvino' needs the openvino package .*setup.sh"):
         _sample(policy.with_runtime("openvino"))
 
 
@@ -105,16 +111,50 @@ def test_eval_worker_loads_and_compiles_the_configured_runtime(tmp_path):
     finally:
         evaluation._WORKER.clear()
         torch.set_num_threads(1)
-    # The default runtime hashes as before the option existed; another runtime is another run.
+    # torch hashes as before the option existed; another runtime is another run; a scripted
+    # policy samples nothing, so its runtime never counts.
     settings = {"sim": {}, "human": {}, "faults": {}, "calibration": None,
-                "delay_by_latency": False, "policy_path": None, "policy": "scripted",
-                "gains": None}
-    plain = evaluation.eval_hash({**settings, "controller": {"num_samples": 4}})
-    torch_runtime = evaluation.eval_hash({**settings, "controller": {
-        "num_samples": 4, "inference_runtime": "torch"}})
-    graph_runtime = evaluation.eval_hash({**settings, "controller": {
-        "num_samples": 4, "inference_runtime": "openvino"}})
-    assert plain == torch_runtime != graph_runtime
+                "delay_by_latency": False, "policy_path": str(tmp_path / "cvae"),
+                "policy": None, "gains": None}
+
+    def digest(runtime=None, **changes):
+        controller = {"num_samples": 4, **({} if runtime is None else
+                                           {"inference_runtime": runtime})}
+        return evaluation.eval_hash({**settings, **changes, "controller": controller})
+
+    assert digest() == digest("torch") != digest("openvino")
+    scripted = dict(policy_path=None, policy="expert")
+    assert digest(**scripted) == digest("auto", **scripted) == digest("openvino", **scripted)
+
+
+def test_auto_takes_openvino_where_it_matches_torch_and_torch_elsewhere(monkeypatch):
+    policy = _policy("cvae", joint_position_token=True, torque_change_token=True)
+    runtime, why = choose_runtime(policy, 4, prior_mean_first=True)
+    assert runtime == "openvino" and "within" in why
+    assert choose_runtime(_policy("deterministic"), 4)[0] == "openvino"
+
+    # a graph whose chunks drift past the tolerance is not taken
+    drifted = GraphPolicy.sample
+    monkeypatch.setattr(GraphPolicy, "sample",
+                        lambda self, *a, **k: drifted(self, *a, **k) + 10 * AUTO_TOLERANCE)
+    runtime, why = choose_runtime(policy, 4)
+    assert runtime == "torch" and "from torch's chunks" in why
+    monkeypatch.undo()
+
+    _without_openvino(monkeypatch)
+    assert choose_runtime(policy, 4) == ("torch", "auto: openvino is not installed")
+
+
+def test_the_eval_stage_resolves_auto_once_and_records_it(tmp_path, capsys):
+    from pact.experiment import evaluation
+
+    policy = _policy()
+    save_policy(policy.net, policy.stats, tmp_path / "cvae")
+    controller = {"inference_runtime": "auto", "num_samples": 4, "execute": "sample"}
+    for _ in range(2):
+        runtime, why = evaluation.resolved_runtime(policy, controller, key=str(tmp_path))
+        assert runtime == "openvino"
+    assert capsys.readouterr().out.count("sampling on openvino") == 1
 
 
 def test_openvino_bf16_runtime_rounds_to_bf16():

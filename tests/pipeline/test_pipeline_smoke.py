@@ -75,6 +75,14 @@ def test_report_table_matches_results(smoke_run) -> None:
         assert cells[4] == f"{results['average']['rate']:.2f}"
         # Every condition met the same partners.
         assert [t["seed"] for t in results["trials"]] == list(range(100000, 100004))
+        # The defaults (controller.inference_runtime=auto): OpenVINO, chosen and recorded
+        assert results["inference_runtime"] == "openvino", exp
+        assert "within" in results["inference_runtime_choice"]
+    run = json.loads((out / "runs" / "smoke" / "train_proposed" / "run.json").read_text())
+    from pact.training.precision import resolve_precision
+
+    assert (run["config"]["trainer"]["precision"], run["config"]["trainer"]["attention_kernel"]
+            ) == resolve_precision("auto", "auto", "cpu")  # trainer.precision=auto, resolved
 
 
 def test_second_run_skips_every_stage(smoke_run) -> None:

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from runtimes import on_reference_runtime
 
 from pact.common.utils import to_container
 
@@ -153,8 +154,8 @@ def run_pact(verb: str, *overrides: str, timeout: float = 300,
              env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     """``python -m pact.<verb> <overrides>`` from the repository root, output captured."""
     return subprocess.run(
-        [PYTHON, "-m", f"pact.{verb}", *overrides], cwd=REPO, capture_output=True, text=True,
-        timeout=timeout, env=subprocess_env(env),
+        [PYTHON, "-m", f"pact.{verb}", *on_reference_runtime(overrides)], cwd=REPO,
+        capture_output=True, text=True, timeout=timeout, env=subprocess_env(env),
     )
 
 

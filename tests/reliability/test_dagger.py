@@ -175,3 +175,26 @@ def test_each_rounds_driver_is_the_policy_the_previous_round_trained(tmp_path):
     for trained, driver in (("train_proposed", drivers[0]), ("train_dagger1", drivers[1])):
         assert policy_dir(compose([*base, *steps[trained], "+exp=proposed"])) == driver
     assert driving_policy_dir(compose(["preset=small"])) is None  # the expert's store
+
+
+def test_a_reading_stage_finds_the_policy_the_pipeline_ends_with(tmp_path):
+    # policy=null after a pipeline with DAgger rounds: the last round's policy, once exported;
+    # the default runs folder otherwise, and always when writing or when paths.runs_dir is
+    # another folder.
+    from pact.common.layout import CONFIG_NAME, resolve_policy_path
+
+    base = [f"paths.output_dir={tmp_path}", "+exp=proposed", "preset=small"]
+    cfg = compose(base)
+    assert int(cfg.pipeline.dagger_rounds) == 1
+    round0 = tmp_path / "runs" / "small" / "train_proposed" / "policy"
+    assert resolve_policy_path(cfg) == round0.resolve()  # no round exported yet
+    final = tmp_path / "runs_dagger1" / "small" / "train_proposed" / "policy"
+    final.mkdir(parents=True)
+    (final / CONFIG_NAME).write_text("{}")
+    assert resolve_policy_path(cfg) == final.resolve()
+    assert resolve_policy_path(cfg, reading=False) == round0.resolve()
+    assert resolve_policy_path(cfg, "deterministic") == (
+        tmp_path / "runs" / "small" / "train_factr" / "policy").resolve()
+    assert resolve_policy_path(compose([*base, f"paths.runs_dir={tmp_path}/other"])) == (
+        tmp_path / "other" / "small" / "train_proposed" / "policy").resolve()
+    assert resolve_policy_path(compose([*base, "pipeline.dagger_rounds=0"])) == round0.resolve()

@@ -10,12 +10,13 @@ import json
 import shutil
 import signal
 import subprocess
-import time
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 from reliability_utils import FAST_SIM, PYTHON, REPO, SMOKE_STORE, run_pact, subprocess_env
+from runtimes import on_reference_runtime
+from waiting import wait_until
 
 # A module-scoped fixture: under pytest-xdist its tests share one worker, so it is built
 # once (jobs/test.sh: --dist loadgroup)
@@ -25,18 +26,14 @@ pytestmark = pytest.mark.xdist_group("test_reliability_resume")
 def kill_when(verb: str, overrides: list[str], ready: Callable[[], bool],
               timeout: float = 120) -> None:
     """Start ``python -m pact.<verb>``, SIGKILL it as soon as ``ready()``; it must not finish."""
-    process = subprocess.Popen([PYTHON, "-m", f"pact.{verb}", *overrides], cwd=REPO,
+    process = subprocess.Popen([PYTHON, "-m", f"pact.{verb}", *on_reference_runtime(overrides)],
+                               cwd=REPO,
                                env=subprocess_env(), stdout=subprocess.DEVNULL,
                                stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + timeout
     try:
-        while not ready():
-            if process.poll() is not None:
-                pytest.fail(f"pact.{verb} ended (rc {process.returncode}) before the kill point: "
-                            f"{process.stderr.read()[-2000:]}")
-            if time.monotonic() > deadline:
-                pytest.fail(f"pact.{verb}: kill point not reached in {timeout} s")
-            time.sleep(0.02)
+        wait_until(ready, timeout, f"pact.{verb} to reach its kill point", process=process,
+                   details=lambda: (process.stderr.read()[-2000:]
+                                    if process.poll() is not None else ""))
         process.send_signal(signal.SIGKILL)
     finally:
         process.wait(timeout=30)

@@ -55,7 +55,7 @@ def test_sweep_report(tmp_path):
     assert table[0]["Avg. rate"] == f"{11 / 12:.2f}"
     assert "2_c" in text.split("Jobs without results.json")[1].splitlines()[0]
     assert "`exp=proposed`" in text and "`human=v1`" in text
-    assert float(table[0]["mean peak abs(tau_ext) (N m)"]) > 0
+    assert float(table[0]["mean peak abs(tau_ext), any joint (N m)"]) > 0
     plot = report.parent / "sweep.png"
     assert plot.stat().st_size > 10_000 and _png_shape(plot) == (8 * DPI, round(5.5 * DPI))
     summary = json.loads((report.parent / "sweep.json").read_text())
@@ -81,9 +81,11 @@ def _write_comparison_job(sweep: Path, name: str, exp: str, human: str,
     trials = [{"index": i, "direction": "right", "seed": 100_000 + i, "success": ok,
                "failure_reason": None if ok else "torque_limit",
                "peak_abs_external_torque": [1.0 + i] * 7, "duration_s": 14.0, "steps": 420,
-               "details": {"time_to_target_s": 8.0 + i if ok else None,
-                           **({"measures": {"resisted_work_j": resisted[i],
-                                            "time_to_target_s": None}} if resisted else {})}}
+               # first reach 6 s after the start; the partner's onset came 4 s before it
+               "details": {"first_reach_at_s": 6.0 + i if ok else None,
+                           "measures": ({"resisted_work_j": resisted[i], "time_to_target_s": None}
+                                        if resisted else
+                                        {"time_to_target_s": 2.0 + i if ok else None})}}
               for i, ok in enumerate(successes)]
     (job / f"eval_{exp}").mkdir()
     (job / f"eval_{exp}" / "results.json").write_text(json.dumps({
@@ -107,7 +109,9 @@ def test_sweep_report_pairs_every_condition_with_the_reference_per_population(tm
     assert table["gentle/force"][column] == "0 / 0, p = 1"  # paired with gentle's own
     assert table["v2/proposed_closed_loop"][column] == "-"
     assert table["v2/force"]["failures"] == "torque_limit 6"
-    assert table["v2/proposed_closed_loop"]["median time to target (s)"] == "11.50"
+    # the successes' times from the onset, 2.0 ... 9.0 s (not 6.0 ... 13.0 s after the start)
+    column = "median time to target, successes (s, onset to first reach)"
+    assert table["v2/proposed_closed_loop"][column] == "5.50"
     assert table["v2/force"]["median inference (ms)"] == "4.0"
     assert (report.parent / "sweep_by_condition.png").stat().st_size > 10_000
     summary = json.loads((report.parent / "sweep.json").read_text())
@@ -115,6 +119,8 @@ def test_sweep_report_pairs_every_condition_with_the_reference_per_population(tm
     assert paired["v2/force"]["reference"] == "v2/proposed_closed_loop"
     latency = {r["name"]: r["median_inference_latency_ms"] for r in summary["runs"]}
     assert latency["gentle/proposed_closed_loop"] == 31.0
+    medians = {r["name"]: r["median_time_to_target_of_successes_s"] for r in summary["runs"]}
+    assert medians["v2/proposed_closed_loop"] == 5.5
     # the per-condition matrix: one column per population, then pooled over them
     matrix = {row["exp"]: row for row in find_table(report.read_text(), "exp", ["v2", "gentle"])}
     pooled = "pooled (Wilson 95 %; only this / only reference, McNemar p)"

@@ -12,10 +12,12 @@ import os
 import re
 import subprocess
 import sys
+import threading
 from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
+from runtimes import on_reference_runtime
 
 from pact.robot.sim_server import REHEARSAL_THRESHOLDS, serving
 
@@ -64,7 +66,7 @@ def deploy_command(out: Path, policy: Path, *overrides: str) -> list[str]:
     return [sys.executable, "-m", "pact.deploy", "robot.host=127.0.0.1", "robot.realtime=ignore",
             "robot.camera.kind=synthetic", f"policy={policy}", "preset=smoke", "logger=none",
             f"paths.output_dir={out}", f"hydra.run.dir={out}/hydra", FRANKY_SIM_THRESHOLDS,
-            *overrides]
+            *on_reference_runtime(overrides)]
 
 
 def run_deploy(out: Path, policy: Path, *overrides: str, timeout_s: float = 120.0
@@ -76,6 +78,40 @@ def run_deploy(out: Path, policy: Path, *overrides: str, timeout_s: float = 120.
 def policy_pid(stderr_line: str) -> int | None:
     match = re.search(r"\(pid (\d+)\)", stderr_line)
     return int(match.group(1)) if match else None
+
+
+class StderrLog:
+    """A running ``pact.deploy``'s stderr, read line by line on a thread: the pipe never fills,
+    and the test waits on what the bridge reports (pact.robot.franky_robot's progress lines)
+    rather than on wall time."""
+
+    def __init__(self, process: subprocess.Popen) -> None:
+        self.process, self.lines = process, []
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        for line in self.process.stderr:
+            self.lines.append(line)
+
+    def text(self) -> str:
+        return "".join(list(self.lines))
+
+    def count(self, fragment: str) -> int:
+        return sum(fragment in line for line in list(self.lines))
+
+    def steps(self) -> int:
+        """The steps the trial has recorded so far, as its last progress line says (0 before
+        the first: one a second of the robot's time)."""
+        found = re.findall(r"pact\.deploy: (\d+) steps recorded", self.text())
+        return int(found[-1]) if found else 0
+
+    def finish(self, timeout_s: float = 120.0) -> str:
+        """Waits for the process to exit and its stderr to end; returns all of it."""
+        self.process.wait(timeout=timeout_s)
+        self._thread.join(timeout_s)
+        assert not self._thread.is_alive(), "stderr still open after pact.deploy exited"
+        return self.text()
 
 
 def outputs(out: Path) -> tuple[dict, dict, dict, Path]:

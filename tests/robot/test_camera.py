@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 import pytest
+from waiting import WAIT_S, wait_until
 
 from pact.robot.camera import FrameGrabber, OpenCVCamera, RealSenseCamera, SyntheticCamera
 
@@ -27,12 +28,18 @@ def _timed(read):
     return result, time.monotonic() - start
 
 
-def _first_frame(read, within_s: float = 1.0):
-    """Polls (read never waits) until read gives a frame; None if none came within within_s."""
-    deadline = time.monotonic() + within_s
-    while (frame := read()) is None and time.monotonic() < deadline:
-        time.sleep(0.001)
-    return frame
+def _first_frame(read) -> np.ndarray:
+    """Polls (read never waits) until read gives a frame; the test fails if none comes."""
+    frames = []
+
+    def got() -> bool:
+        frame = read()
+        if frame is not None:
+            frames.append(frame)
+        return bool(frames)
+
+    wait_until(got, WAIT_S, "a first frame from the camera's grab thread", interval_s=0.001)
+    return frames[0]
 
 
 def test_stuck_grab_reads_none_once_the_frame_is_older_than_max_age():
@@ -54,13 +61,14 @@ def test_stuck_grab_reads_none_once_the_frame_is_older_than_max_age():
         assert frame is not None and frame[0, 0, 0] == 1
         assert grabber.read(MAX_AGE_S) is frame  # read again within the age: the same frame
         took = []
-        while True:  # the same frame until it is MAX_AGE_S old, then None
+
+        def aged_out() -> bool:  # the same frame until it is MAX_AGE_S old, then None
             result, duration = _timed(lambda: grabber.read(MAX_AGE_S))
             took.append(duration)
-            if result is None:
-                break
-            assert result is frame
-            time.sleep(0.001)
+            assert result is None or result is frame
+            return result is None
+
+        wait_until(aged_out, WAIT_S, "the stuck grab's frame to age out", interval_s=0.001)
         gone = time.monotonic()
         assert gone - opened >= MAX_AGE_S  # not before the frame was MAX_AGE_S old
         assert gone - seen < MAX_AGE_S + MARGIN_S  # and as soon as it was
@@ -179,10 +187,13 @@ def test_realsense_timeouts_are_none_at_once_then_a_frame_is_rgb_at_the_output_s
     try:
         frame, took = _timed(camera.read)
         assert frame is None and took < INSTANT_S  # no frame yet: None, not a wait
-        deadline = time.monotonic() + 1.0
-        while camera.grabber.last_error is None and time.monotonic() < deadline:
+
+        def failed() -> bool:
             assert camera.read() is None  # the timeout, then the RuntimeError: no frame
-            time.sleep(0.001)
+            return camera.grabber.last_error is not None
+
+        wait_until(failed, WAIT_S, "the scripted RuntimeError to reach the grabber",
+                   interval_s=0.001)
         assert isinstance(camera.grabber.last_error, RuntimeError)
         with pipeline.lock:
             pipeline.script = [rgb]  # the camera comes back, for one frame
@@ -204,8 +215,9 @@ def test_realsense_frame_set_without_colour_is_none():
                                                        _FakeFrames(None)))[1]
     camera = RealSenseCamera(64, 48, pipeline=pipeline, max_frame_age_s=MAX_AGE_S)
     try:
-        assert _first_frame(camera.read, within_s=0.1) is None
-        assert camera.grabber.failures > 0 and camera.grabber.frames == 0
+        wait_until(lambda: camera.grabber.failures >= 3, WAIT_S,
+                   "three frame sets without colour to count as failures")
+        assert camera.read() is None and camera.grabber.frames == 0
     finally:
         camera.close()
 
@@ -224,12 +236,18 @@ def test_opencv_file_reads_at_the_trained_size_then_none_once_the_last_frame_age
         frame = _first_frame(camera.read)
         assert frame is not None
         frames, last_new = [frame], time.monotonic()
-        while (frame := camera.read()) is not None:  # until the file has ended and aged
+
+        def aged_out() -> bool:  # until the file has ended and its last frame aged
+            nonlocal last_new
+            if (frame := camera.read()) is None:
+                return True
             if frame is not frames[-1]:
                 frames.append(frame)
                 last_new = time.monotonic()
             assert time.monotonic() - last_new < max_age_s + MARGIN_S
-            time.sleep(0.005)
+            return False
+
+        wait_until(aged_out, WAIT_S, "the file's last frame to age out", interval_s=0.005)
         assert len(frames) >= 2  # replayed at the file's 30 fps, not in one burst
         assert all(f.shape == (96, 128, 3) and f.dtype == np.uint8 for f in frames)
         assert camera.grabber.failures > 0  # the file has ended: every grab now fails
@@ -240,20 +258,26 @@ def test_opencv_file_reads_at_the_trained_size_then_none_once_the_last_frame_age
 
 
 def test_synthetic_stall_gives_frames_then_none_after_fault_after_s():
-    camera = SyntheticCamera(64, 48, "stall", 0.2, max_frame_age_s=MAX_AGE_S)
+    fault_after_s = 0.5
+    camera = SyntheticCamera(64, 48, "stall", fault_after_s, max_frame_age_s=MAX_AGE_S)
     try:
-        deadline = time.monotonic() + 1.0  # grabbing since opened, as a real camera
-        while camera.grabber.frames == 0 and time.monotonic() < deadline:
-            time.sleep(0.001)
+        wait_until(lambda: camera.grabber.frames, WAIT_S,  # grabbing since opened, as a camera
+                   "the stall camera's first frame")
         start = time.monotonic()  # the fault's clock starts at the first read
         frames = []
-        while time.monotonic() - start < 0.15:
-            frames.append(camera.read())
-            time.sleep(0.02)
-        assert len(frames) >= 3 and all(f is not None and f.shape == (48, 64, 3) for f in frames)
-        assert not np.array_equal(frames[0], frames[-1])  # still a moving pattern
-        time.sleep(max(0.0, 0.2 + MAX_AGE_S + 0.02 - (time.monotonic() - start)))
-        for _ in range(3):  # stalled since 0.2 s: the last frame is older than MAX_AGE_S
+
+        def moving() -> bool:  # frames (60 fps) until they have moved on, before the fault
+            if (frame := camera.read()) is not None:  # (a starved grab thread may age one out)
+                frames.append(frame)
+            return len(frames) >= 3 and not np.array_equal(frames[0], frames[-1])
+
+        wait_until(moving, fault_after_s, "moving frames from the stall camera before its fault")
+        assert all(f.shape == (48, 64, 3) for f in frames)
+        wait_until(lambda: time.monotonic() - start > fault_after_s and camera.read() is None,
+                   WAIT_S, "the stalled camera's last frame to age out", interval_s=0.001)
+        gone = time.monotonic() - start
+        assert gone < fault_after_s + MAX_AGE_S + MARGIN_S  # as soon as it was MAX_AGE_S old
+        for _ in range(3):  # stalled since fault_after_s: the last frame is older than MAX_AGE_S
             frame, took = _timed(camera.read)
             assert frame is None and took < INSTANT_S
     finally:

@@ -25,7 +25,6 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +35,7 @@ from robot_test_utils import (
     HIGH_ALPHA_CALIBRATION,
     HOME_Q,
     ROOT,
+    StderrLog,
     deploy_command,
     make_tiny_policy,
     outputs,
@@ -44,6 +44,7 @@ from robot_test_utils import (
     run_deploy,
     sim_server,
 )
+from waiting import WAIT_S, wait_until
 
 # franky-sim listens on a fixed port (1337): under pytest-xdist every test that starts one runs
 # on the same worker, one after another (jobs/test.sh: --dist loadgroup)
@@ -157,24 +158,39 @@ def test_slow_policy_never_holds_up_the_reference(tiny_policy, profiles, tmp_pat
     _no_gain_step(timing, profiles)
 
 
-def _started_trial(out: Path, policy: Path, **popen) -> tuple[subprocess.Popen, int]:
-    """``pact.deploy`` for a 20 s trial, once its trial has started: (process, policy pid)."""
+# Mid-trial: the trial has recorded 2 s of the robot's time (the robot's clock, not the wall's:
+# franky-sim runs at a fraction of real time on a loaded machine), long before its 20 s.
+MID_TRIAL_STEPS = 60
+
+
+def _wait_for(log: StderrLog, predicate, what: str):
+    """``wait_until`` on the bridge's stderr; fails at once if pact.deploy has exited."""
+    return wait_until(predicate, WAIT_S, what, process=log.process,
+                      details=lambda: "pact.deploy's stderr:\n" + log.text()[-3000:])
+
+
+def _started_trial(out: Path, policy: Path, **popen) -> tuple[subprocess.Popen, int, StderrLog]:
+    """``pact.deploy`` for a 20 s trial, once it has recorded MID_TRIAL_STEPS steps:
+    (process, policy pid, its stderr)."""
     bridge = subprocess.Popen(deploy_command(out, policy, "robot.duration_s=20"), cwd=ROOT,
                               stderr=subprocess.PIPE, text=True, **popen)
-    pid = None
-    while pid is None:
-        line = bridge.stderr.readline()
-        assert line or bridge.poll() is None, "pact.deploy ended before the trial started"
-        pid = policy_pid(line)
-    return bridge, pid
+    log = StderrLog(bridge)
+    try:
+        pid = _wait_for(log, lambda: policy_pid(log.text()), "pact.deploy to start its trial")
+        _wait_for(log, lambda: log.steps() >= MID_TRIAL_STEPS,
+                  f"the trial to record {MID_TRIAL_STEPS} steps")
+    except BaseException:
+        bridge.kill()
+        bridge.wait()
+        raise
+    return bridge, pid, log
 
 
 def test_killed_policy_ends_the_trial_holding_compliantly(tiny_policy, profiles, tmp_path):
     with sim_server():
-        bridge, pid = _started_trial(tmp_path, tiny_policy)
-        time.sleep(2.5)
+        bridge, pid, log = _started_trial(tmp_path, tiny_policy)
         os.kill(pid, signal.SIGKILL)  # the policy process dies mid-trial
-        _, stderr = bridge.communicate(timeout=60)
+        stderr = log.finish()
     assert bridge.returncode == 0, stderr[-3000:]
     record, _, timing, _ = outputs(tmp_path)
     result = timing["result"]
@@ -194,15 +210,16 @@ def _release_ticks(record: dict, timing: dict) -> int:
 
 
 def _interrupted_trial(tmp_path, policy, signals: int) -> tuple[dict, dict, str]:
-    """A 20 s trial sent ``signals`` SIGINTs (0.2 s apart) to its whole process group after
-    2.5 s, as a terminal's Ctrl-C: (record, timing, stderr)."""
+    """A 20 s trial sent a SIGINT to its whole process group mid-trial, as a terminal's Ctrl-C,
+    and with ``signals=2`` a second one once the release has begun: (record, timing, stderr)."""
     with sim_server():
-        bridge, _ = _started_trial(tmp_path, policy, start_new_session=True)
-        time.sleep(2.5)
-        for _ in range(signals):
+        bridge, _, log = _started_trial(tmp_path, policy, start_new_session=True)
+        os.killpg(bridge.pid, signal.SIGINT)
+        if signals == 2:
+            _wait_for(log, lambda: log.count("releasing to the low profile"),
+                      "the release after the first Ctrl-C")
             os.killpg(bridge.pid, signal.SIGINT)
-            time.sleep(0.2)
-        _, stderr = bridge.communicate(timeout=60)
+        stderr = log.finish()
     assert bridge.returncode == 0, stderr[-3000:]
     record, _, timing, _ = outputs(tmp_path)
     return record, timing, stderr
@@ -231,14 +248,13 @@ def test_second_ctrl_c_stops_at_once(tiny_policy, profiles, tmp_path):
 
 def test_robot_vanishing_mid_trial_still_leaves_its_records(tiny_policy, tmp_path):
     with sim_server() as server:
-        bridge, pid = _started_trial(tmp_path, tiny_policy)
-        time.sleep(2.0)
-        server.kill()  # the robot is gone: no state, no clock
-        _, stderr = bridge.communicate(timeout=60)
+        bridge, _, log = _started_trial(tmp_path, tiny_policy)
+        server.kill()  # the robot is gone mid-trial: no state, no clock
+        stderr = log.finish()
     record, _, timing, _ = outputs(tmp_path)
     result = timing["result"]
     assert result["failure_reason"] in ("robot_error", "communication_constraint", "exception")
-    assert 30 <= len(record["joint_target"]) < 10 * 30
+    assert MID_TRIAL_STEPS <= len(record["joint_target"]) < 10 * 30
     if result["failure_reason"] == "exception":  # raised again after the records were written
         assert bridge.returncode == 1 and "RobotClockStalled" in stderr, stderr[-2000:]
 
@@ -288,11 +304,16 @@ def test_bias_above_half_the_reflex_threshold_is_refused(tiny_policy, tmp_path):
 
 
 def test_dry_run_moves_nothing(tiny_policy, tmp_path):
+    # at the default runtime (auto): the policy process resolves it and the result records it
     with sim_server():
-        done = run_deploy(tmp_path, tiny_policy, "--dry-run", "robot.duration_s=3")
+        done = run_deploy(tmp_path, tiny_policy, "--dry-run", "robot.duration_s=3",
+                          "controller.inference_runtime=auto")
     assert done.returncode == 0, done.stderr[-3000:]
     record, meta, timing, _ = outputs(tmp_path)
     assert meta["dry_run"] is True and timing["gains_readback"] == []
+    details = timing["result"]["details"]
+    assert details["inference_runtime"] == "openvino"
+    assert "within" in details["inference_runtime_choice"]
     q = record["joint_position"]
     assert np.max(np.ptp(q, axis=0)) < 1e-3  # within noise: nothing was commanded
     assert timing["result"]["events"]["inference"] > 0  # yet the policy ran

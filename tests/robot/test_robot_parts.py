@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 from robot_test_utils import HOME_Q, make_tiny_policy
+from waiting import WAIT_S, wait_until
 
 
 def test_synthetic_camera_moves_then_turns_black_or_freezes():
@@ -79,10 +80,16 @@ def test_policy_answers_are_polled_never_awaited(tmp_path):
     try:
         pending = remote.submit(image, torque)
         assert pending.poll() is None and not pending.overdue()  # returned at once: in flight
-        deadline = time.monotonic() + 10
-        while (chunks := pending.poll()) is None:
-            assert time.monotonic() < deadline
-            time.sleep(0.01)
+        answers = []  # poll() hands an answer over once
+
+        def answered() -> bool:
+            if (chunks := pending.poll()) is not None:
+                answers.append(chunks)
+            return bool(answers)
+
+        wait_until(answered, WAIT_S, "the policy process's answer", interval_s=0.01,
+                   process=remote.process)
+        chunks = answers[0]
         assert chunks.shape[0] == 4 and pending.latency_s >= 0.3
         late = remote.submit(image, torque)
         late.deadline = time.monotonic()  # as if its deadline had passed: the watchdog's view

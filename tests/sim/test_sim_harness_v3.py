@@ -55,7 +55,7 @@ def test_v3_scores_where_the_box_is_at_the_end():
     assert _run("right", [0.21 * right])[0] is None  # there at the end: success
     # reached, then carried 10 cm back (the paper's right-then-backward failures)
     reason, tracker = _run("right", [0.21 * right, 0.11 * right])
-    assert reason == "left_target" and tracker.reached and tracker.reached_at_s is not None
+    assert reason == "left_target" and tracker.reached and tracker.first_reach_at_s is not None
     assert tracker.max_along == pytest.approx(0.21)  # the measures stay
     # v2 counted the same path a success: first reach, never cleared
     assert _run("right", [0.21 * right, 0.11 * right], "v2")[0] is None

@@ -1,5 +1,5 @@
-"""Outcome classification of the transport task: the rules on synthetic states, and each
-failure reason reached by physics in the world."""
+"""Outcome classification of the transport task: the rules on synthetic states, each failure
+reason reached by physics in the world, and the first reach that every table times."""
 
 from __future__ import annotations
 
@@ -7,7 +7,11 @@ import numpy as np
 import pytest
 from sim_test_utils import load_configs
 
-from pact.experiment.agents import resolve_gains
+from pact.common.results import TrialSpec
+from pact.control.recorder import EpisodeRecorder
+from pact.experiment.agents import ScriptedAgent, resolve_gains
+from pact.experiment.mechanism import trial_metrics
+from pact.experiment.trials import harness_episode
 from pact.experiment.trials import run_scripted_trial as run_trial
 from sim.task import (
     DIRECTION_VECTORS,
@@ -15,6 +19,8 @@ from sim.task import (
     OutcomeTracker,
     Phase,
     TaskConfig,
+    first_reach_row,
+    partner_onset_row,
 )
 
 
@@ -56,6 +62,15 @@ def test_rules_success_needs_reach_and_no_later_failure():
     reason = tracker.update(t0 + 2, _lifted(rest, task, (0.11, 0.21, 0.0)), False)
     assert reason == "wrong_direction"
     assert tracker.finish() == (False, "wrong_direction")
+
+
+def test_the_tracker_times_the_first_reach_not_the_one_that_held():
+    tracker, task, rest = _tracker("right")
+    t0 = task.schedule.lift_end_s
+    for dt, along in ((0, 0.0), (1, 0.21), (2, 0.15), (3, 0.21)):  # there, off, back
+        assert tracker.update(t0 + dt, _lifted(rest, task, (0.0, along, 0.0)), False) is None
+    assert tracker.first_reach_at_s == t0 + 1
+    assert tracker.finish() == (True, None)
 
 
 def test_rules_each_failure_reason():
@@ -142,3 +157,33 @@ def test_phase_labels_follow_the_task_sequence():
     phases = record["phase"].astype(int)
     assert np.all(np.diff(phases) >= 0), "phases only move forward"
     assert set(phases) == {int(p) for p in Phase}
+
+
+def test_the_first_reach_is_one_time_in_the_tracker_the_trace_and_every_table():
+    """The tracker's first_reach_at_s (s after the start), the trace's first reach row, and the
+    time to target (from the partner's onset) that results, claim, sweep and mechanism gate show,
+    on one harness v3 trial."""
+    sim_cfg, human_cfg = load_configs("v3")
+    recorder = EpisodeRecorder(frames=False)
+
+    def inspect(env):
+        robot = env.world.robot
+        trace = recorder.trace_arrays()
+        metrics = trial_metrics(trace, env.tracker.success_distance, env.obs_hz,
+                                lambda q: robot.pad_pose(np.asarray(q, dtype=float))[0])
+        return trace, metrics, env.tracker.success_distance, env.partner.timeline.push_onset
+
+    result, (trace, metrics, distance, push_onset) = harness_episode(
+        sim_cfg, human_cfg, TrialSpec(0, "left", 300_004),
+        lambda env: ScriptedAgent.at_fixed_gains("expert", env, "high"), recorder,
+        inspect=inspect)
+    hz = float(sim_cfg["obs_hz"])
+    assert result.success
+    reach = first_reach_row(trace["box_displacement"], trace["phase"], distance)
+    onset = partner_onset_row(trace["phase"])
+    assert reach / hz == pytest.approx(result.details["first_reach_at_s"], abs=1e-9)
+    assert (onset - 1) / hz < push_onset <= onset / hz  # the first row at or after the onset
+    measured = result.details["measures"]["time_to_target_s"]  # results.json, claim, sweep
+    assert measured == metrics["time_to_target_s"] == (reach - onset) / hz  # the gate
+    assert measured == pytest.approx(result.details["first_reach_at_s"] - onset / hz)
+    assert metrics["peak_partner_force_n"] == result.details["measures"]["peak_partner_force_n"]
