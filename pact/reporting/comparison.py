@@ -132,6 +132,15 @@ def failure_text(reasons: dict[str, int]) -> str:
     return ", ".join(f"{k} {v}" for k, v in sorted(reasons.items(), key=lambda kv: -kv[1])) or "-"
 
 
+def pooled_rate_with_error_bars(runs) -> tuple[float, float, float]:
+    """(success rate, distance down to, distance up to its Wilson 95 % bound) of ``runs``'
+    trials pooled: a plotted point with its asymmetric error bars."""
+    successes = sum(r.summary.total.successes for r in runs)
+    trials = sum(r.summary.total.trials for r in runs)
+    lo, hi = wilson_interval(successes, trials)
+    return successes / trials, successes / trials - lo, hi - successes / trials
+
+
 def median_time_to_target_of_successes(run) -> float | None:
     """Median over the run's successful trials of their time to target (s, from the partner's
     onset to the first reach: ``sim.task.time_to_target_s``, each trial's
@@ -164,12 +173,10 @@ def plot_grouped(runs: list, x_key: str, path: Path) -> Path:
         for j, x in enumerate(xs):
             if x not in by_x:
                 continue
-            successes = sum(r.summary.total.successes for r in by_x[x])
-            trials = sum(r.summary.total.trials for r in by_x[x])
-            lo, hi = wilson_interval(successes, trials)
-            rate.append(successes / trials)
-            low.append(successes / trials - lo)
-            high.append(hi - successes / trials)
+            point, below, above = pooled_rate_with_error_bars(by_x[x])
+            rate.append(point)
+            low.append(below)
+            high.append(above)
             pos.append(j - 0.3 + width * (i + 0.5))
         ax.errorbar(pos, rate, yerr=[low, high], fmt="o-", capsize=3, label=condition)
     ax.set_xticks(range(len(xs)), xs)

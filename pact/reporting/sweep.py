@@ -26,7 +26,7 @@ from pact.reporting.fig5 import fig5_bands, plot_fig5
 from pact.reporting.figures import plt, save_figure
 from pact.reporting.inputs import EvalRun, load_results
 from pact.reporting.markdown import render_table
-from pact.reporting.stats import format_interval, wilson_interval
+from pact.reporting.stats import format_interval
 
 # the harness's peak (any joint, every 2 ms tick, the whole trial), not the measures' j2/4/6 one
 MEAN_PEAK_TORQUE_COLUMN = "mean peak abs(tau_ext), any joint (N m)"
@@ -274,12 +274,10 @@ def plot_sweep(runs: list[SweepRun], swept: list[str], path: Path) -> Path:
         x = np.asarray(values, float) if numeric else np.arange(len(values))
         rate, low, high, peak = [], [], [], []
         for value in values:
-            successes = sum(r.summary.total.successes for r in groups[value])
-            trials = sum(r.summary.total.trials for r in groups[value])
-            lo, hi = wilson_interval(successes, trials)
-            rate.append(successes / trials)
-            low.append(successes / trials - lo)
-            high.append(hi - successes / trials)
+            point, below, above = comparison.pooled_rate_with_error_bars(groups[value])
+            rate.append(point)
+            low.append(below)
+            high.append(above)
             peaks = [r.summary.mean_peak_torque for r in groups[value]
                      if r.summary.mean_peak_torque is not None]
             peak.append(np.mean(peaks) if peaks else np.nan)
