@@ -19,6 +19,6 @@ defaults:
   - trainer: default
   - logger: wandb
   - eval: default
-  - harness: v3           # v3 | v2 | v1: partner model, sensing, scoring (harness/v3 picks sim=v3, human=v3)
+  - harness: v4           # v4 | v3 | v2 | v1: partner model, sensing, scoring (harness/v4 picks sim=v4, human=v3)
   - recipe: paper          # paper | measured: training choices (before preset, which selects its own)
   - preset: small          # smoke | small | paper: sizes only

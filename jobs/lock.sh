@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Refresh requirements.lock: every package the README's two commands install (pact and its
-# runtime, dev, robot and runtimes extras), resolved by pip-tools for CPython 3.11 on Linux
+# runtime, dev, robot, runtimes and slurm extras), resolved by pip-tools for CPython 3.11 on Linux
 # x86_64, with torch held at the CPU build the lock pins. torch comes from the index set-up uses
 # (PyTorch's CPU index, or a local wheel where one lies: jobs/torch_source.sh). Run it after
 # changing a dependency in pyproject.toml, then `jobs/setup.sh` installs exactly what it wrote (a
@@ -21,7 +21,8 @@ echo "lock: $PACT_TORCH from $TORCH_SOURCE"
 echo "$PACT_TORCH" >"$tools/torch.txt"
 "$tools/venv/bin/pip-compile" --quiet --strip-extras --allow-unsafe --no-emit-index-url \
     --no-emit-find-links "${TORCH_PIP_ARGS[@]}" --extra dev --extra robot \
-    --extra runtimes --constraint "$tools/torch.txt" --output-file requirements.lock pyproject.toml
+    --extra runtimes --extra slurm --constraint "$tools/torch.txt" \
+    --output-file requirements.lock pyproject.toml
 # pip-compile writes the temporary constraint's path into the header; name the pin instead.
 sed -i -e "s|--constraint=$tools/torch.txt|--constraint=<$PACT_TORCH>|" \
     -e "s|-c $tools/torch.txt|-c <$PACT_TORCH>|" requirements.lock

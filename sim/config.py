@@ -126,7 +126,7 @@ class ScheduleConfig:
 
 
 SCORINGS = ("first_reach", "at_end")
-UNINTENDED_MOTION = ("early_stop", "excursion")
+UNINTENDED_MOTION = ("early_stop", "excursion", "after_reach")
 TRIAL_ENDS = ("fixed", "plan_end_and_hold")
 
 
@@ -154,6 +154,17 @@ class TaskConfig:
     # direction's success distance (paper: "movement in an unintended direction"); otherwise
     # the partner's physics and the robot's reflexes decide a conflict, judged at the end.
     unintended_motion: str = "early_stop"
+    # --- harness v4 (issue 41), read under unintended_motion: after_reach (sim/task.py)
+    # m: after the box first reached the success distance, a displacement from the furthest point
+    # it reached that is not along the instructed direction (back along the line, or sideways off
+    # it) larger than this is `unintended_motion` (paper: its rightward failures "transitioned
+    # into backward motion after rightward transport"; it states no distance). 3 cm is the
+    # partner's own hold tolerance (human.hand.hold_tolerance): the displacement a person holding
+    # a box at its place notices and pushes back against.
+    unintended_motion_m: float = 0.03
+    # m: the same rule read at these thresholds as well, from the same trials (the outcome's
+    # details.outcome_by_unintended_m), the claim's sensitivity columns (issue 41: 5 and 10 cm)
+    unintended_motion_sensitivity_m: list[float] = floats(0.05, 0.10)
     # What ends the recording. "fixed" (v1, v2): SimConfig.episode_steps (14 s).
     # "plan_end_and_hold" (v3): the partner's plan end plus `hold_window_s`, with
     # SimConfig.episode_steps the backstop (paper: "no time limit was imposed"; a trial ended
@@ -169,7 +180,11 @@ class TaskConfig:
     def __post_init__(self) -> None:
         check(self, positive=("lift_height", "success_distance", "success_distance_forward",
                               "wrong_direction_lateral", "wrong_direction_opposite",
-                              "drop_fraction", "transport_onset_distance", "hold_window_s"))
+                              "drop_fraction", "transport_onset_distance", "hold_window_s",
+                              "unintended_motion_m"))
+        if not all(v > 0 for v in self.unintended_motion_sensitivity_m):
+            raise ConfigError("TaskConfig.unintended_motion_sensitivity_m",
+                              f"={show(self.unintended_motion_sensitivity_m)}: must be > 0 m")
         if not isinstance(self.attribute_drops, bool):
             raise ConfigError("TaskConfig.attribute_drops",
                               f"={self.attribute_drops!r}: must be true or false")

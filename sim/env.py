@@ -38,6 +38,7 @@ from sim.task import (
     OutcomeTracker,
     Phase,
     direction_vector,
+    failure_class,
     phase_at,
 )
 
@@ -100,6 +101,10 @@ class TransportEnv:
         self._info = self._make_info()
         return self._obs, dict(self._info)
 
+    def joint_position(self) -> np.ndarray:
+        """The measured joint positions q (7,) rad now (the command guard bounds from them)."""
+        return self.world.robot.state()[0]
+
     @property
     def commanded_position(self) -> np.ndarray:
         """The joint target the robot holds now: home at reset, then the last step's target."""
@@ -144,9 +149,7 @@ class TransportEnv:
             self.transport_started = True
         terminated = reason is not None
         truncated = not terminated and self._recording_over(t)
-        if terminated:
-            self.success, self.failure_reason = False, reason
-        elif truncated:
+        if terminated or truncated:  # a stop or the end: the tracker decides (sim.task)
             self.success, self.failure_reason = self.tracker.finish()
         self._obs = self._observe()
         self._info = self._make_info()
@@ -177,6 +180,13 @@ class TransportEnv:
             details["reflex"] = self.reflex_cause
         if self.task.attribute_drops:  # s each contact with the box was last seen
             details["box_contact_last_seen_s"] = dict(self.tracker.contact_last_seen)
+        if self.task.unintended_motion == "after_reach":  # harness v4 (sim.task)
+            details["failure_class"] = failure_class(self.failure_reason)
+            details["unintended_motion_m"] = float(self.tracker.unintended_m)
+            details["outcome_by_unintended_m"] = self.tracker.outcomes_by_threshold()
+            if self.tracker.failed_at_s is not None:  # what stopped the trial, and when
+                details["stopped_by"] = self.tracker.stop_reason
+                details["stopped_at_s"] = self.tracker.failed_at_s
         return {
             "success": bool(self.success),
             "failure_reason": self.failure_reason,

@@ -77,6 +77,12 @@ class RobotConfig:
     # the example's 20 N (LIBFRANKA_EXAMPLE_CARTESIAN_THRESHOLDS) tripped on a correct follower in
     # 9-13 of 32 trials (the partner's squeeze and lead alone reach 15-28 N at the pad).
     cartesian_reflex_thresholds: Any = None
+    # Every tick's reference and gains pass pact's command guard first (pact/control/
+    # command_guard.py: Table I gains, joint range, the FR3's velocity and torque limits), the
+    # rule the robot bridge always applies (issue 43). Off in v1-v3 (their results stand as they
+    # were measured: v1's backward expert commands faster than the FR3's joint velocity limit);
+    # on from harness v4.
+    command_guard: Any = False  # true | false (checked below)
 
     def __post_init__(self) -> None:
         check(self, vectors={"home_q": ARM_JOINTS, "reflex_thresholds": ARM_JOINTS,
@@ -93,6 +99,9 @@ class RobotConfig:
             if not all(v >= 0 for v in getattr(self, name)):
                 raise ConfigError(f"RobotConfig.{name}",
                                   f"={show(getattr(self, name))}: must be 7 numbers >= 0")
+        if not isinstance(self.command_guard, bool):
+            raise ConfigError("RobotConfig.command_guard",
+                              f"={self.command_guard!r}: must be true or false")
         if self.cartesian_reflex_thresholds is not None:
             key = "RobotConfig.cartesian_reflex_thresholds"
             limits = _coerce(self.cartesian_reflex_thresholds, list[float], key)

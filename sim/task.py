@@ -43,6 +43,13 @@ trial.
   - "at_end" (v3): when the recording ends the box is at or beyond the success distance along
     the direction and within `wrong_direction_lateral` of its line (the paper's rule read at the
     trial's end: its rightward failures reached the target and were carried back).
+- `unintended_motion` (under "after_reach", v4): after the box first reached the success
+  distance, it moved more than `unintended_motion_m` (3 cm) in a way that is not along the
+  instructed direction: back along the line from the furthest point it reached, and sideways
+  from where it crossed the success distance, combined (the paper's "backward motion after
+  rightward transport"). It does not end the trial (so the same
+  trial can be read at other thresholds, `unintended_motion_sensitivity_m`); it is the outcome
+  unless a stop came first (a reflex, a drop, a clear excursion: whichever happened earlier).
 - `left_target` ("at_end" only): the box reached the target but is not there at the end.
 - `wrong_direction` at the end ("excursion" only): never at the target, and at the end the box
   is more than `wrong_direction_lateral` off the line or `wrong_direction_opposite` behind its
@@ -83,8 +90,19 @@ DIRECTION_VECTORS: dict[str, np.ndarray] = {
 
 # torque_limit covers both FR3 reflexes, joint and Cartesian (TransportEnv.outcome's details
 # name which tripped when the Cartesian one is configured): either stops the robot the same way.
-FAILURE_REASONS = ("torque_limit", "drop", "partner_released", "wrong_direction", "left_target",
-                   "timeout")
+FAILURE_REASONS = ("torque_limit", "drop", "partner_released", "wrong_direction",
+                   "unintended_motion", "left_target", "timeout")
+# Failure classes (harness v4, issue 41): a grip lost by the contact model (the box fell, or the
+# partner's palm let go first) is reported apart from the robot's failures; the paper saw no drop.
+GRIP_LOSS = ("drop", "partner_released")
+
+
+def failure_class(reason: str | None) -> str | None:
+    """None (success), "grip_loss" (`GRIP_LOSS`) or "robot" (every other failure reason)."""
+    if reason is None:
+        return None
+    return "grip_loss" if reason in GRIP_LOSS else "robot"
+
 
 def direction_name(vector: np.ndarray) -> str:
     """The direction whose unit vector `vector` (3,) is."""
@@ -141,6 +159,14 @@ class OutcomeTracker:
         self.max_along = 0.0
         self.last_displacement = (0.0, 0.0)  # (along, perpendicular) m at the last update
         self.contact_last_seen: dict[str, float | None] = {"pad": None, "palm": None}  # s
+        self.stop_reason: str | None = None  # what stopped the trial, if something did ...
+        self.failed_at_s: float | None = None  # ... and when (s)
+        # "after_reach" (v4): the box's sideways offset from the line (2,) when it first reached
+        # the success distance, the largest unintended displacement since (m), and s each
+        # threshold was first exceeded (m -> s)
+        self.reach_sideways: np.ndarray | None = None
+        self.unintended_m = 0.0
+        self.unintended_at_s: dict[float, float] = {}
 
     @property
     def done(self) -> bool:
@@ -167,9 +193,16 @@ class OutcomeTracker:
         """Advance to time t (s); returns the failure reason if one happened now or before."""
         if self.done:
             return self.failure_reason
+        reason = self._stop(t, box_position, reflex_tripped)
+        if reason is not None:
+            self.failure_reason = self.stop_reason = reason
+            self.failed_at_s = float(t)
+        return reason
+
+    def _stop(self, t: float, box_position: np.ndarray, reflex_tripped: bool) -> str | None:
+        """The reason the trial stops now, if it does; else None (and the measures advance)."""
         if reflex_tripped:
-            self.failure_reason = "torque_limit"
-            return self.failure_reason
+            return "torque_limit"
         task = self.task
         if t < task.schedule.lift_end_s:
             return None
@@ -177,24 +210,44 @@ class OutcomeTracker:
             self.reference = np.asarray(box_position, dtype=float).copy()
         lifted_height = self.box_rest_height + task.lift_height
         if box_position[2] < lifted_height - task.drop_fraction * task.lift_height:
-            self.failure_reason = self._drop_reason()
-            return self.failure_reason
+            return self._drop_reason()
         along, perpendicular = self.displacement(box_position)
         self.last_displacement = (along, perpendicular)
         self.max_along = max(self.max_along, along)
         if task.unintended_motion == "early_stop":
             if (perpendicular > task.wrong_direction_lateral
                     or along < -task.wrong_direction_opposite):
-                self.failure_reason = "wrong_direction"
-                return self.failure_reason
+                return "wrong_direction"
         elif self._excursion(box_position):
-            self.failure_reason = "wrong_direction"
-            return self.failure_reason
+            return "wrong_direction"
         if along >= self.success_distance:
             if not self.reached:
                 self.first_reach_at_s = float(t)
             self.reached = True
+        if self.reached and task.unintended_motion == "after_reach":
+            self._track_after_reach(t, box_position, along)
         return None
+
+    def _track_after_reach(self, t: float, box_position: np.ndarray, along: float) -> None:
+        """Advance the after-reach measure (module doc: `unintended_motion`): how far the box is
+        back along the line from the furthest point it reached, and how far sideways from where
+        it crossed the success distance, combined (m)."""
+        delta = (np.asarray(box_position, dtype=float) - self.reference)[:2]
+        sideways = delta - along * self.u[:2]  # (2,) off the line
+        if self.reach_sideways is None:
+            self.reach_sideways = sideways.copy()
+        back = self.max_along - along
+        unintended = float(np.hypot(back, np.linalg.norm(sideways - self.reach_sideways)))
+        self.unintended_m = max(self.unintended_m, unintended)
+        for threshold in self._thresholds():
+            if unintended > threshold:
+                self.unintended_at_s.setdefault(threshold, float(t))
+
+    def _thresholds(self) -> list[float]:
+        """The primary unintended-motion threshold, then the sensitivity ones (m)."""
+        task = self.task
+        return [float(task.unintended_motion_m),
+                *(float(v) for v in task.unintended_motion_sensitivity_m)]
 
     def _excursion(self, box_position: np.ndarray) -> bool:
         """The box at another direction's success distance along that direction (v3)."""
@@ -219,26 +272,41 @@ class OutcomeTracker:
         return "drop"
 
     def finish(self) -> tuple[bool, str | None]:
-        """(success, failure_reason) at the end of the recording (module docstring)."""
-        if self.failure_reason is not None:
-            return False, self.failure_reason
+        """(success, failure_reason) when the recording ends, by a stop or at its end (module
+        docstring); failure_reason is then the trial's."""
+        success, reason = self.outcome_at(float(self.task.unintended_motion_m))
+        self.failure_reason = reason
+        return success, reason
+
+    def outcome_at(self, threshold_m: float) -> tuple[bool, str | None]:
+        """(success, failure_reason) with unintended motion read at `threshold_m` (one of
+        `_thresholds()`; only "after_reach" has any): the earlier of that motion and a stop."""
+        moved_at = self.unintended_at_s.get(float(threshold_m))
+        if self.failed_at_s is not None:  # a stop ended the trial
+            if moved_at is not None and moved_at <= self.failed_at_s:
+                return False, "unintended_motion"
+            return False, self.stop_reason
+        if moved_at is not None:
+            return False, "unintended_motion"
         if self.task.scoring == "first_reach":
-            if self.reached:
-                return True, None
-            self.failure_reason = "timeout"
-            return False, self.failure_reason
+            return (True, None) if self.reached else (False, "timeout")
         if self.at_target():
             return True, None
         along, perpendicular = self.last_displacement
         if self.reached:
-            self.failure_reason = "left_target"
-        elif self.task.unintended_motion == "excursion" and (
+            return False, "left_target"
+        if self.task.unintended_motion != "early_stop" and (
                 perpendicular > self.task.wrong_direction_lateral
                 or along < -self.task.wrong_direction_opposite):
-            self.failure_reason = "wrong_direction"
-        else:
-            self.failure_reason = "timeout"
-        return False, self.failure_reason
+            return False, "wrong_direction"
+        return False, "timeout"
+
+    def outcomes_by_threshold(self) -> dict[str, str]:
+        """{threshold in m as text: "success" or the failure reason} over `_thresholds()`
+        ("after_reach" only; else {}): the sensitivity columns from the same trial."""
+        if self.task.unintended_motion != "after_reach":
+            return {}
+        return {f"{m:g}": (self.outcome_at(m)[1] or "success") for m in self._thresholds()}
 
 
 def phase_at(t: float, partner, transport_started: bool, task: TaskConfig) -> Phase:

@@ -85,7 +85,7 @@ def multirun_job_dir() -> Path | None:
     return None
 
 
-DEFAULT_HARNESS = "v3"  # conf/config.yaml's `harness`; its artefacts carry no suffix
+DEFAULT_HARNESS = "v4"  # conf/config.yaml's `harness`; its artefacts carry no suffix
 
 
 def harness_suffix(cfg) -> str:

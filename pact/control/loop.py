@@ -20,7 +20,8 @@ An **agent** (``Agent``) is anything with ``reset(obs)``, ``act(step, obs) -> q_
 and ``pact.experiment.agents.ScriptedAgent`` (expert, hold, wrong) implement it.
 
 A **robot** (``Robot``) has ``control_hz``, ``obs_hz``, ``reset(seed, options) -> (obs, info)``,
-``commanded_position`` (the joint target it holds now), ``apply_tick(q_d, K, D) -> stopped``,
+``commanded_position`` (the joint target it holds now), ``joint_position()`` (the measured q,
+which the command guard bounds each tick's reference from), ``apply_tick(q_d, K, D) -> stopped``,
 ``end_step(q_target) -> (obs, terminated, truncated, info)`` and ``outcome() -> dict``.
 
 Record alignment (``pact.control.recorder``): row n holds the observation and info the agent saw
@@ -37,6 +38,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from pact.common.results import TrialResult, TrialSpec
+from pact.control.command_guard import CommandGuard
 
 
 class Agent(Protocol):
@@ -57,6 +59,8 @@ class Robot(Protocol):
     def commanded_position(self) -> np.ndarray: ...
 
     def apply_tick(self, q_desired: np.ndarray, K: np.ndarray, D: np.ndarray) -> bool: ...  # noqa: N803
+
+    def joint_position(self) -> np.ndarray: ...  # measured q (7,) rad: what the guard bounds from
 
     def end_step(self, joint_target: np.ndarray) -> tuple[dict, bool, bool, dict]: ...
 
@@ -107,9 +111,19 @@ def _signal(agent: Agent) -> tuple[float, float]:
     return signal() if signal is not None else (float("nan"), float("nan"))
 
 
+class CommandRejected(ValueError):
+    """The command guard refused a tick's command (a NaN or inf): nothing was sent."""
+
+
 def run_step(robot: Robot, agent: Agent, schedule: TickSchedule, step: int,
-             previous_target: np.ndarray, target: np.ndarray) -> StepCommand:
-    """The 500 Hz ticks of one 30 Hz step (module docstring); returns what was commanded."""
+             previous_target: np.ndarray, target: np.ndarray,
+             guard: CommandGuard | None = None) -> StepCommand:
+    """The 500 Hz ticks of one 30 Hz step (module docstring); returns what was commanded.
+
+    guard: every tick's (q_d, K, D) passes it with the robot's measured ``joint_position()``
+    first (``pact.control.command_guard``); a rejection raises ``CommandRejected`` before
+    anything is sent, and the caller's exit path holds the arm at the low profile.
+    """
     first = schedule.first_tick(step)
     count = schedule.ticks_in_step(step)
     K0 = D0 = None  # noqa: N806
@@ -122,21 +136,33 @@ def run_step(robot: Robot, agent: Agent, schedule: TickSchedule, step: int,
             K0, D0 = K, D  # noqa: N806
             sigma_norm, alpha = _signal(agent)
         ticks += 1
-        if robot.apply_tick(interpolate_target(previous_target, target, i, count), K, D):
+        q_d = interpolate_target(previous_target, target, i, count)
+        if guard is not None:
+            guarded = guard.apply(q_d, robot.joint_position(), K, D)
+            if guarded is None:
+                raise CommandRejected(f"step {step} tick {i}: the command guard rejected "
+                                      f"q_d={q_d!r}, K={K!r}, D={D!r}")
+            q_d, K, D = guarded  # noqa: N806
+        if robot.apply_tick(q_d, K, D):
             break
     return StepCommand(target, K0, D0, sigma_norm, alpha, ticks)
 
 
 def run_episode(robot: Robot, agent: Agent, spec: TrialSpec, recorder=None,
                 options: dict[str, Any] | None = None,
-                on_step: Callable[[int, dict, StepCommand], None] | None = None) -> TrialResult:
+                on_step: Callable[[int, dict, StepCommand], None] | None = None,
+                guard: CommandGuard | None = None) -> TrialResult:
     """One trial: reset the robot for ``spec``, then steps until it terminates or truncates.
 
     recorder: a ``pact.control.recorder.EpisodeRecorder`` (or None) that gets every row.
     on_step: optional callback(step, info at the step's start, command) for instrumentation.
+    guard: the command guard every tick passes (``run_step``); its counts go into the result's
+        ``details["command_guard"]``.
     """
     obs, info = robot.reset(seed=int(spec.seed),
                             options={"direction": spec.direction, **(options or {})})
+    if guard is not None:
+        guard.reset(robot.joint_position())
     agent.reset(obs)
     schedule = TickSchedule(robot.control_hz, robot.obs_hz)
     previous = np.asarray(robot.commanded_position, dtype=float)
@@ -146,7 +172,7 @@ def run_episode(robot: Robot, agent: Agent, spec: TrialSpec, recorder=None,
         if target.shape != previous.shape or not np.all(np.isfinite(target)):
             raise ValueError(f"agent {type(agent).__name__}: step {step} target must be "
                              f"{previous.shape[0]} finite joint positions, got {target!r}")
-        command = run_step(robot, agent, schedule, step, previous, target)
+        command = run_step(robot, agent, schedule, step, previous, target, guard)
         if recorder is not None:
             recorder.add(obs, info, command)
         if on_step is not None:
@@ -156,4 +182,7 @@ def run_episode(robot: Robot, agent: Agent, spec: TrialSpec, recorder=None,
         done = terminated or truncated
         step += 1
     summary = getattr(agent, "summary", None)
-    return TrialResult.from_outcome(spec, robot.outcome(), summary() if summary else {})
+    result = TrialResult.from_outcome(spec, robot.outcome(), summary() if summary else {})
+    if guard is not None:
+        result.details["command_guard"] = {**guard.counts, "ticks_acted": guard.ticks_acted}
+    return result

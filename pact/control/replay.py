@@ -39,6 +39,9 @@ class ReplayRobot:
     def commanded_position(self) -> np.ndarray:
         return np.asarray(self.record["joint_position"][self.step_index], dtype=float)
 
+    def joint_position(self) -> np.ndarray:
+        return self.commanded_position  # the recorded q of the step being replayed
+
     def apply_tick(self, q_desired, K, D) -> bool:  # noqa: N803
         return False  # nothing moves: the next observation is the recorded one
 

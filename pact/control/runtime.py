@@ -285,9 +285,7 @@ class PolicyRuntime:
             return
         delay = int(extra_delay_steps)
         if self.config.latency.delay_by_latency:
-            fixed = self.config.latency.inference_latency_s
-            applied = latency if fixed is None else fixed
-            delay += math.floor(applied * self.controller.rates.obs_hz)
+            delay += self.config.latency.delay_steps(latency, self.controller.rates.obs_hz)
         late_after = self.controller.safety.late_after_steps
         resolved.apply_step = step + delay
         resolved.late = late_after is not None and delay > late_after
@@ -362,8 +360,17 @@ class PolicyRuntime:
         while (self._in_flight and self._in_flight[0].apply_step is not None
                and self._in_flight[0].apply_step <= step):
             result = self._in_flight.pop(0)
+            # An answer older than the inference period (its observation more than
+            # inference_every steps back) may lower stiffness but never raise it: a stale,
+            # confident plan must not stiffen the arm in the middle of a conflict that began
+            # after its observation (issue 43; docs/architecture.md, "Safety rules").
+            stale = step - result.obs_step > self.controller.inference_every
+            before = self.gain_controller.alpha_target
             record.sigma_norm = self.gain_controller.observe(result.chunks,
                                                              result.external_torque)
+            if stale and self.gain_controller.alpha_target > before:
+                self.gain_controller.alpha_target = before
+                self.events["stale_answer_capped"] += 1
             self._sigma_norm = record.sigma_norm
             record.applied_from_step = result.obs_step
             self.ensembler.add(result.obs_step, result.joint_chunk)

@@ -54,14 +54,14 @@ def fixed_medium_controller(adaptive: dict[str, Any]) -> dict[str, Any]:
 def closed_loop_traces(cfg: DictConfig, policy) -> tuple[dict[str, list[float]], dict[str, Any]]:
     """{trial name: sigma_EMA after each applied result} and {per_phase, trials} extras."""
     from pact.common.results import TrialSpec
+    from pact.control.runtime_config import latency_settings
     from pact.experiment.trials import harness_episode, policy_agent
     from sim.task import Phase
 
     settings = {"sim": to_container(cfg.sim), "human": to_container(cfg.human),
                 "controller": fixed_medium_controller(to_container(cfg.controller)),
                 "faults": {}, "calibration": None, "save_frames": False,
-                "delay_by_latency": bool(cfg.eval.delay_by_latency),
-                "inference_latency_s": cfg.eval.inference_latency_s}
+                **latency_settings(cfg.eval)}
     directions = list(cfg.eval.directions)
     traces: dict[str, list[float]] = {}
     by_phase: dict[str, list[float]] = {p.name.lower(): [] for p in Phase}

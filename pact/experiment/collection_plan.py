@@ -11,6 +11,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from pact.common.errors import PactError
+from pact.control.runtime_config import latency_settings
 from pact.data.episode_file import IMAGE_CODECS
 from pact.data.manifest import EpisodePlan
 from pact.data.split import split_of_trial, stratified_split
@@ -91,8 +92,7 @@ def dagger_options(cfg: DictConfig) -> dict[str, Any] | None:
         "round": int(cfg.data.dagger.round),
         "follow_measured": bool(cfg.data.dagger.follow_measured),
         "controller": OmegaConf.to_container(cfg.controller, resolve=True),
-        "delay_by_latency": bool(cfg.eval.delay_by_latency),
-        "inference_latency_s": cfg.eval.inference_latency_s,
+        **latency_settings(cfg.eval),
     }
 
 

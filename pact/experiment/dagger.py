@@ -48,6 +48,8 @@ from typing import Any
 
 import numpy as np
 
+from pact.control.runtime_config import LATENCY_EXTRAS
+
 
 def dagger_profile_key(stiffness: str, round_number: int) -> str:
     """The name a DAgger round's trial seeds are derived from (``trial_seed``'s stiffness key):
@@ -153,7 +155,7 @@ def run_relabelled_trial(sim_cfg: dict, human_cfg: dict, direction: str, gains: 
                                                               "K": k_gains, "D": d_gains}),
         "calibration": None, "faults": {},
         "delay_by_latency": bool(dagger["delay_by_latency"]),
-        "inference_latency_s": dagger.get("inference_latency_s"),
+        **{k: dagger[k] for k in ("inference_latency_s", *LATENCY_EXTRAS) if k in dagger},
     }
     agents: list[ExpertLabelledAgent] = []
 

@@ -51,6 +51,7 @@ from pact.common.utils import (
     read_json,
     to_container,
 )
+from pact.control.runtime_config import LATENCY_EXTRAS, latency_settings
 from pact.experiment.faults import PROBABILITY_KEYS
 from pact.experiment.protocol import trial_plan
 
@@ -100,8 +101,7 @@ def _settings(cfg: DictConfig) -> dict[str, Any]:
     settings: dict[str, Any] = {
         "sim": to_container(cfg.sim), "human": to_container(cfg.human),
         "controller": to_container(cfg.controller), "faults": to_container(cfg.eval.faults),
-        "delay_by_latency": bool(cfg.eval.delay_by_latency), "calibration": None,
-        "inference_latency_s": cfg.eval.inference_latency_s,
+        **latency_settings(cfg.eval), "calibration": None,
         "phase_oracle": bool(cfg.eval.phase_oracle),
         "policy": str(cfg.policy) if scripted else None, "policy_path": None, "gains": None,
     }
@@ -166,6 +166,7 @@ def _policy_fingerprint(settings: dict[str, Any]) -> Any:
 def eval_hash(settings: dict[str, Any]) -> str:
     """What decides the trials' outcomes (the trial seeds are checked per trial)."""
     controller = dict(settings["controller"])
+    latency = {k: settings[k] for k in LATENCY_EXTRAS if k in settings}  # harness v4
     # torch hashes as before the option existed; a scripted policy samples nothing
     if controller.get("inference_runtime") == "torch" or settings["policy_path"] is None:
         controller.pop("inference_runtime", None)
@@ -173,7 +174,8 @@ def eval_hash(settings: dict[str, Any]) -> str:
                        settings["faults"], settings["calibration"], settings["delay_by_latency"],
                        settings.get("inference_latency_s"),
                        _policy_fingerprint(settings), settings["gains"], settings["policy"],
-                       *(["phase_oracle"] if settings.get("phase_oracle") else []))
+                       *(["phase_oracle"] if settings.get("phase_oracle") else []),
+                       *([latency] if latency else []))
 
 
 def up_to_date(cfg: DictConfig) -> bool:

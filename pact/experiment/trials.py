@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from pact.common.results import TrialResult, TrialSpec
+from pact.control.command_guard import CommandGuard, GuardLimits
 from pact.control.loop import run_episode
 from pact.control.observation import Observation
 from pact.control.recorder import EpisodeRecorder
@@ -45,7 +46,11 @@ def harness_episode(sim_cfg: dict, human_cfg: dict, spec: TrialSpec,
 
     env = sim.env.TransportEnv(sim_cfg, human_cfg, render=render)
     try:
-        result = run_episode(env, make_agent(env), spec, recorder)
+        # the robot bridge's rule in the harness too (pact.control.command_guard, issue 43)
+        guard = (CommandGuard(GuardLimits(tuple(env.joint_lower), tuple(env.joint_upper),
+                                          control_hz=env.control_hz))
+                 if env.sim_cfg.robot.command_guard else None)
+        result = run_episode(env, make_agent(env), spec, recorder, guard=guard)
         if isinstance(recorder, EpisodeRecorder) and len(recorder):  # measures (issue 29)
             result.details["measures"] = measures_of_env(env, recorder.trace_arrays())
         return result, (inspect(env) if inspect is not None else None)
@@ -139,7 +144,7 @@ def policy_agent(policy, seed: int, settings: dict[str, Any], joint_lower: np.nd
     """``PolicyRuntime`` for a learned policy, behind the eval's fault overlay.
 
     settings: controller (resolved mapping), calibration ({sigma_min, sigma_max} or None),
-    faults (``eval.faults``), delay_by_latency.
+    faults (``eval.faults``), and the `latency_settings` keys.
     """
     import torch
 
@@ -155,8 +160,7 @@ def policy_agent(policy, seed: int, settings: dict[str, Any], joint_lower: np.nd
     sampler = RuntimeSampler(policy, controller, torch.Generator().manual_seed(int(seed)))
     runtime = PolicyRuntime(
         injector.wrap_sample_fn(sampler), policy.denormalize, gains, joint_lower, joint_upper,
-        RuntimeConfig.from_mapping(controller, delay_by_latency=settings["delay_by_latency"],
-                                   inference_latency_s=settings.get("inference_latency_s")),
+        RuntimeConfig.from_settings(controller, settings),
     )
     return FaultInjectingAgent(runtime, injector)
 

@@ -30,15 +30,23 @@ def _group_key(run, swept: list[str]) -> tuple:
     return tuple((k, repr(run.overrides.get(k))) for k in swept if k != CONDITION_KEY)
 
 
+def reference_runs(runs: list, swept: list[str], reference: str) -> dict[str, Any]:
+    """{run name: its reference run} for every run that has one (the reference runs left out):
+    the run of condition ``reference`` with the same other swept values."""
+    references = {_group_key(r, swept): r for r in runs
+                  if r.overrides.get(CONDITION_KEY) == reference}
+    pairs = {run.name: references.get(_group_key(run, swept)) for run in runs}
+    return {name: ref for name, ref in pairs.items() if ref is not None and ref.name != name}
+
+
 def paired_tests(runs: list, swept: list[str], reference: str) -> dict[str, dict[str, Any]]:
     """{run name: {reference run, only_reference, only_this, pairs, p}} for every run that has a
     reference partner (the reference runs themselves are left out)."""
-    references = {_group_key(r, swept): r for r in runs
-                  if r.overrides.get(CONDITION_KEY) == reference}
+    references = reference_runs(runs, swept, reference)
     tests = {}
     for run in runs:
-        ref = references.get(_group_key(run, swept))
-        if ref is None or ref is run:
+        ref = references.get(run.name)
+        if ref is None:
             continue
         only_ref, only_run, pairs = paired_discordance(ref.run.trials, run.run.trials)
         tests[run.name] = {"reference": ref.name, "only_reference": only_ref,

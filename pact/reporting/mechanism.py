@@ -15,6 +15,15 @@ written in), paired by partner seed across conditions:
    fixed profile's.
 4. ``late_follower_backward_like_others``: the correct follower 0.5 s late, at every gain
    source, succeeds backward in at least (the fewest of the other directions) - 1 trials.
+
+Harness v4 (issue 41) reads two more, and premise 1's items also give the joint-torque stops
+(torque_limit) alone at high and at low:
+
+5. ``plan_error_can_end_trial``: every follower with a plan error fails physically (above, grip
+   loss apart) in at least 0.25 of its trials at some gain source.
+6. ``compliant_holds_after_misread``: for every terminal-misread follower, success at low gains
+   exceeds success at high by at least 0.25, exact McNemar p < 0.05 (the paper: low stiffness
+   "helped maintain the target position"); the items say which way it falls either way.
 """
 
 from __future__ import annotations
@@ -28,9 +37,12 @@ import numpy as np
 from pact.common.results import TrialResult, mcnemar_exact, paired_discordance, summarise
 from pact.reporting.markdown import render_table
 from pact.reporting.measures import MEASURES
+from sim.task import GRIP_LOSS
 
 # left_target (harness v3): the box reached the target and was carried off it (a misread end)
-PHYSICAL_FAILURES = ("torque_limit", "wrong_direction", "left_target")
+# unintended_motion (v4): more than 3 cm back or sideways after reaching (sim/task.py); grip loss
+# (drop, partner_released) is the contact model's, never physical here
+PHYSICAL_FAILURES = ("torque_limit", "wrong_direction", "left_target", "unintended_motion")
 PLAN_ERROR_FOLLOWERS = ("late_", "wrong_", "hold_", "misread_")  # follower name prefixes
 COSTS = {"pause_sag_mm": ("pad sag holding the box", 1.0, "mm"),
          "carry_deflection_mm": ("pad deflection carrying", 1.0, "mm"),
@@ -90,6 +102,8 @@ def premise_checks(conditions: list[dict], trials: dict[str, list[TrialResult]],
         items.append({"follower": f, "physical_failure_rate_high": rate_high,
                       "physical_failure_rate_low": rate_low, "discordant": [only_high, only_low],
                       "pairs": n, "mcnemar_p": p,
+                      "torque_limit_rate_high": _rate(high, "torque_limit"),
+                      "torque_limit_rate_low": _rate(low, "torque_limit"),
                       "passed": rate_high - rate_low >= 0.25 and p < 0.05})
     checks["stiff_plan_error_fails_more"] = {"items": items,
                                             "passed": bool(items) and all(i["passed"]
@@ -132,6 +146,39 @@ def premise_checks(conditions: list[dict], trials: dict[str, list[TrialResult]],
     checks["late_follower_backward_like_others"] = {"items": items,
                                                    "passed": bool(items) and all(i["passed"]
                                                                                  for i in items)}
+    checks.update(_v4_checks(followers, trials))
+    return checks
+
+
+def _rate(trials: list[TrialResult], reason: str) -> float:
+    return sum(t.failure_reason == reason for t in trials) / len(trials) if trials else math.nan
+
+
+def _v4_checks(followers: list[str], trials: dict[str, list[TrialResult]]) -> dict[str, Any]:
+    """Premises 5 and 6 (module docstring)."""
+    items = []
+    for f in (f for f in followers if f.startswith(PLAN_ERROR_FOLLOWERS)):
+        rates = {name.split("@")[1]: sum(map(_physical, ts)) / len(ts)
+                 for name, ts in trials.items() if name.split("@")[0] == f and ts}
+        if rates:
+            items.append({"follower": f, "physical_failure_rate": rates,
+                          "passed": max(rates.values()) >= 0.25})
+    checks = {"plan_error_can_end_trial": {
+        "items": items, "passed": bool(items) and all(i["passed"] for i in items)}}
+    items = []
+    for f in (f for f in followers if f.startswith("misread_")):
+        if not {f"{f}@high", f"{f}@low"} <= set(trials):
+            continue
+        low, high = trials[f"{f}@low"], trials[f"{f}@high"]
+        only_low, only_high, n = paired_discordance(low, high)
+        rate_low = summarise(low).average.rate
+        rate_high = summarise(high).average.rate
+        p = mcnemar_exact(only_low, only_high)
+        items.append({"follower": f, "success_rate_low": rate_low, "success_rate_high": rate_high,
+                      "discordant": [only_low, only_high], "pairs": n, "mcnemar_p": p,
+                      "passed": rate_low - rate_high >= 0.25 and p < 0.05})
+    checks["compliant_holds_after_misread"] = {
+        "items": items, "passed": bool(items) and all(i["passed"] for i in items)}
     return checks
 
 
@@ -142,7 +189,7 @@ def _mean(rows: list[dict], key: str) -> float:
 
 def mechanism_markdown(result: dict[str, Any]) -> str:
     directions = result["directions"]
-    header = ["condition", *directions, "total", "Wilson 95 %", "failures",
+    header = ["condition", *directions, "total", "Wilson 95 %", "failures", "grip loss",
               *(f"{label} ({unit})" for label, _, unit in COSTS.values()),
               f"{MEASURES[PEAK_FORCE][0]} (N)"]
     table = []
@@ -151,9 +198,12 @@ def mechanism_markdown(result: dict[str, Any]) -> str:
         trials = [row_trial(r) for r in rows]
         summary = summarise(trials, directions)
         lo, hi = summary.average.wilson95
-        failures = ", ".join(f"{k} {v}" for k, v in sorted(summary.failure_reasons.items()))
+        failures = ", ".join(f"{k} {v}" for k, v in sorted(summary.failure_reasons.items())
+                             if k not in GRIP_LOSS)
+        grip = sum(summary.failure_reasons.get(k, 0) for k in GRIP_LOSS)
         table.append([condition["name"], *(summary.by_direction[d].fraction() for d in directions),
                       summary.average.fraction(), f"[{lo:.2f}, {hi:.2f}]", failures or "-",
+                      str(grip),
                       *(f"{_mean(rows, k) * scale:.1f}" for k, (_, scale, _) in COSTS.items()),
                       f"{_mean(rows, PEAK_FORCE):.1f}"])
     out = [f"# Mechanism gate: human={result['human_model']}, sim={result['sim']}", "",

@@ -21,12 +21,13 @@ from pact.common.errors import PactError
 from pact.common.layout import RESULTS_NAME, SWEEP_JSON_NAME, SWEEP_MD_NAME
 from pact.common.utils import atomic_write_json, atomic_write_text, git_commit
 from pact.config.stages import ReportConfig
-from pact.reporting import comparison, measure_tests, tables
+from pact.reporting import comparison, measure_tests, outcome_classes, tables
 from pact.reporting.fig5 import fig5_bands, plot_fig5
 from pact.reporting.figures import plt, save_figure
 from pact.reporting.inputs import EvalRun, load_results
 from pact.reporting.markdown import render_table
 from pact.reporting.stats import format_interval
+from sim.task import GRIP_LOSS
 
 # the harness's peak (any joint, every 2 ms tick, the whole trial), not the measures' j2/4/6 one
 MEAN_PEAK_TORQUE_COLUMN = "mean peak abs(tau_ext), any joint (N m)"
@@ -132,7 +133,10 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
     tests = comparison.paired_tests(done, swept, reference) if reference else {}
     columns = ["Run", *swept, *(d.capitalize() for d in directions), "Avg. rate", "Wilson 95 %",
                MEAN_PEAK_TORQUE_COLUMN, MEDIAN_TIME_TO_TARGET_COLUMN,
-               "median inference (ms)", "failures"]
+               "median inference (ms)", "failures", "grip loss"]
+    per_threshold = outcome_classes.sensitivity(done, swept, reference)
+    if per_threshold:
+        columns.append("success with unintended motion at")
     if tests:
         columns.append(f"vs {reference}: only this / only it, McNemar p")
     rows = []
@@ -147,7 +151,11 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
                      "n/a" if s.mean_peak_torque is None else f"{s.mean_peak_torque:.2f}",
                      "n/a" if time_to_target is None else f"{time_to_target:.2f}",
                      "n/a" if inference_ms is None else f"{inference_ms:.1f}",
-                     comparison.failure_text(dict(s.failure_reasons)),
+                     comparison.failure_text({k: v for k, v in s.failure_reasons.items()
+                                              if k not in GRIP_LOSS}),
+                     str(outcome_classes.class_counts(r.run.trials)["grip_loss"]),
+                     *([outcome_classes.sensitivity_text(per_threshold.get(r.name))]
+                       if per_threshold else []),
                      *([comparison.paired_text(tests.get(r.name))] if tests else [])])
     plot_path = plot_sweep(done, swept, out_dir / "sweep.png")
     others = [k for k in swept if k != comparison.CONDITION_KEY]
@@ -160,6 +168,9 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
     for condition, entry in measures.items():  # the paired rate difference beside McNemar's p
         if condition in pooled and "success_difference" in entry:
             pooled[condition]["success_difference"] = entry["success_difference"]
+    for condition, entry in outcome_classes.pooled(done, per_threshold).items():  # v4's columns
+        pooled[condition].update(entry if per_threshold else
+                                 {"failure_classes": entry["failure_classes"]})
     conditions: dict[str, list] = {reference: []} if reference else {}  # the reference first
     for r in done:
         conditions.setdefault(comparison.condition_of(r), []).append(r.run)
@@ -208,6 +219,10 @@ def build_sweep_report(cfg: DictConfig, sweep_dir: str | Path) -> Path:
                       comparison.median_time_to_target_of_successes(r),
                   "median_inference_latency_ms": comparison.median_inference_ms(r),
                   "failure_reasons": dict(r.summary.failure_reasons),
+                  "failure_classes": outcome_classes.class_counts(r.run.trials),
+                  **({"successes_by_unintended_m": per_threshold[r.name],
+                      "trials_outcomes": outcome_classes.trial_rows(r)}
+                     if r.name in per_threshold else {}),
                   "paired_vs_reference": tests.get(r.name),
                   "config_hash": r.run.data.get("config_hash"), "commit": r.run.data.get("commit")}
                  for r in done],

@@ -176,6 +176,21 @@ class OpenCVCamera:
             self.capture.release()
 
 
+def select_realsense_serial(wanted: str, found: list[str]) -> str:
+    """The serial number to open: ``wanted`` (``robot.camera.serial``) if it is among ``found``,
+    the only device when none is named; else a `PactError` naming the serials found."""
+    listing = ", ".join(found) or "none"
+    if wanted:
+        if wanted not in found:
+            raise PactError(f"robot.camera.serial={wanted!r}: no such RealSense connected "
+                            f"(found: {listing})")
+        return wanted
+    if len(found) != 1:
+        raise PactError(f"robot.camera.serial is unset and {len(found)} RealSense devices are "
+                        f"connected (found: {listing}); name the front camera's serial")
+    return found[0]
+
+
 class RealSenseCamera:
     """The D435's colour stream (rgb8) at capture_width x capture_height, fps.
 
@@ -186,15 +201,20 @@ class RealSenseCamera:
     def __init__(self, out_width: int, out_height: int, capture_width: int = 640,
                  capture_height: int = 480, fps: int = 30,
                  max_frame_age_s: float = DEFAULT_MAX_FRAME_AGE_S, pipeline=None,
-                 grab_timeout_ms: int = 100) -> None:
+                 grab_timeout_ms: int = 100, serial: str = "") -> None:
+        self.serial = serial
         if pipeline is None:
             try:
                 import pyrealsense2 as rs
             except ImportError:
                 raise PactError("robot.camera.kind=realsense needs pyrealsense2 (pip install "
                                 "pyrealsense2); or use robot.camera.kind=opencv") from None
+            found = [d.get_info(rs.camera_info.serial_number)
+                     for d in rs.context().query_devices()]
+            self.serial = select_realsense_serial(serial, found)
             pipeline = rs.pipeline()
             config = rs.config()
+            config.enable_device(self.serial)  # the front camera, not whichever enumerates first
             config.enable_stream(rs.stream.color, capture_width, capture_height, rs.format.rgb8,
                                  fps)
             pipeline.start(config)
@@ -315,7 +335,7 @@ def open_camera(cfg, out_width: int, out_height: int):
     sizes = {"capture_width": get("capture_width"), "capture_height": get("capture_height"),
              "fps": get("fps"), "max_frame_age_s": max_age}
     if kind == "realsense":
-        return RealSenseCamera(out_width, out_height, **sizes)
+        return RealSenseCamera(out_width, out_height, **sizes, serial=str(get("serial") or ""))
     if kind == "opencv":
         return OpenCVCamera(str(get("device")), out_width, out_height, **sizes)
     raise PactError(f"robot.camera.kind={kind!r}: must be opencv, realsense or synthetic")

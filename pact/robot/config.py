@@ -28,6 +28,8 @@ class CameraSourceConfig:
         are then resized to ``sim.camera.width x height``, the size the policy was trained on
         (the harness renders at that size), so the policy's own preprocessing runs unchanged.
     fps: frames per second asked of the camera (the paper's 30).
+    serial: for realsense, the serial number of the front camera to open ("" with exactly one
+        connected: that one); a serial not connected is refused, naming the serials found.
     max_frame_age_s: the oldest a frame may be (since it was grabbed) for a read to return it; a
         read never waits (it runs between two 2 ms ticks of the 500 Hz loop): it returns the
         newest frame at once, or None if that is older than this (none yet, or a camera stalled,
@@ -47,6 +49,7 @@ class CameraSourceConfig:
     capture_width: int = 640
     capture_height: int = 480
     fps: int = 30
+    serial: str = ""
     max_frame_age_s: float = 0.1
     synthetic_fault: str = "none"
     synthetic_fault_after_s: float = 2.0
@@ -87,12 +90,42 @@ class RobotBridgeConfig:
     frozen_image_steps: identical consecutive camera frames that count as a frozen camera (a real
         sensor never repeats a frame bit for bit; a frame read twice because the loop outran the
         camera is one repeat, far below this count; the harness leaves this check off).
+    watchdog_s: the robot side's own fail-safe (issue 43): every motion the bridge starts
+        carries a franky reaction, evaluated in franky's C++ control thread without Python, that
+        swaps in a constant-target joint impedance motion at the low profile once the motion has
+        run this long; the bridge re-arms it (starts a fresh tracking motion at the same gains
+        and reference) every 30 Hz step. So if the Python side stops refreshing for longer
+        (a hang, a blocked read, a pause), the arm drops to the low profile and holds, and the
+        bridge ends the trial (``watchdog``) when it wakes. 0.1 s: three observation steps,
+        twice the re-arm period past it, far above the loop's tick jitter; 0: off.
+    rehearsal_stall_at_s: a rehearsal setting: this many s into the trial (0: off) the bridge's
+        loop sleeps ``rehearsal_stall_s`` once, so a run against franky-sim shows the watchdog;
+        never on a robot with a person beside it.
+    rehearsal_stall_s: how long that stall lasts (s).
+    rehearsal_watchdog_probe: a rehearsal setting: the watchdog's hold motion reports (through
+        a Python callback, which a real hold must not need) the robot time it first ran, so a
+        rehearsal measures the watchdog's latency.
     release_s: on a stop, the bridge holds the last target and slews to the low profile for this
         long before it ends the motion.
+    end_hold_s: then it holds the box at the low profile until the person has let go (every
+        joint's |tau_ext| below ``letgo_torque_nm`` for ``letgo_s``) or this long has passed, and
+        only then stops: no stiff stop under a squeeze (issue 43).
+    letgo_torque_nm: |tau_ext| (bias removed) below this on every joint is "let go": above
+        the estimate's offsets at rest (1-2 N m on the big joints, franka_ros issue 404), below
+        the squeeze's 3-6 N m on joints 2 and 4.
+    letgo_s: how long it must stay below (0.3 s: longer than a grip's readjustment).
     clock_timeout_s: the robot's clock must advance within this wall time, else the bridge stops.
     camera_lost_s: no camera frame for this long (robot time) ends the trial (failure cause
         camera); a single missing frame only sends the gains low (the runtime's missing_image).
+    load_mass_kg: the payload's mass set with libfranka's ``set_load`` at connection: the pad
+        on the flange (the harness's pad, sim/assets/fr3.urdf: 0.10 kg), so tau_ext does not
+        carry its weight as contact; weigh your own. The box is not in it: the person carries
+        part of it and the harness feels it through contact, as the policy did.
+    load_com_m: the payload's centre of mass from the flange (m): 10 mm out.
+    load_inertia: its inertia (kg m^2, column-major 3 x 3): diag(8.7e-5, 8.7e-5, 1.7e-4).
     record_dir: where the episode file and the timing report go (``${paths.runs_dir}/deploy``).
+    ne_t_ee: the nominal-end-effector-to-end-effector frame (``set_ee``, 16 values,
+        column-major): identity, the pad face at the flange frame the harness uses.
     camera: the image source (CameraSourceConfig).
     """
 
@@ -112,9 +145,22 @@ class RobotBridgeConfig:
     inference_timeout_s: float = 0.133
     policy_extra_latency_s: float = 0.0
     frozen_image_steps: int = 10
+    watchdog_s: float = 0.1
+    rehearsal_stall_at_s: float = 0.0
+    rehearsal_stall_s: float = 0.0
+    rehearsal_watchdog_probe: bool = False
     release_s: float = 1.0
+    end_hold_s: float = 5.0
+    letgo_torque_nm: float = 2.0
+    letgo_s: float = 0.3
     clock_timeout_s: float = 0.1
     camera_lost_s: float = 1.0
+    load_mass_kg: float = 0.101
+    load_com_m: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.01])
+    load_inertia: list[float] = field(default_factory=lambda: [
+        8.6667e-05, 0.0, 0.0, 0.0, 8.6667e-05, 0.0, 0.0, 0.0, 1.6667e-04])
+    ne_t_ee: list[float] = field(default_factory=lambda: [
+        1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0])
     record_dir: str = "${paths.runs_dir}/deploy"
     camera: CameraSourceConfig = field(default_factory=CameraSourceConfig)
 
@@ -130,11 +176,20 @@ class RobotBridgeConfig:
             fail("force_thresholds", f"={self.force_thresholds}: must be 6 positive numbers")
         for key in ("duration_s", "start_tolerance_rad", "bias_window_s",
                     "gains_time_constant_s", "inference_timeout_s", "release_s",
+                    "end_hold_s", "letgo_torque_nm", "letgo_s",
                     "clock_timeout_s", "camera_lost_s"):
             if not getattr(self, key) > 0:
                 fail(key, f"={getattr(self, key)}: must be > 0")
+        for key in ("watchdog_s", "rehearsal_stall_at_s", "rehearsal_stall_s"):
+            if not getattr(self, key) >= 0:
+                fail(key, f"={getattr(self, key)}: must be >= 0")
         if not self.policy_extra_latency_s >= 0:
             fail("policy_extra_latency_s", f"={self.policy_extra_latency_s}: must be >= 0")
+        if not self.load_mass_kg >= 0 or len(self.load_com_m) != 3 or len(
+                self.load_inertia) != 9 or len(self.ne_t_ee) != 16:
+            fail("load_mass_kg", f"={self.load_mass_kg}, load_com_m={self.load_com_m}, "
+                 f"load_inertia={self.load_inertia}, ne_t_ee={self.ne_t_ee}: need a mass >= 0, "
+                 "3, 9 and 16 numbers")
         if self.camera.kind not in CAMERA_KINDS:
             fail("camera.kind", f"={self.camera.kind!r}: must be one of {CAMERA_KINDS}")
         if not self.camera.max_frame_age_s > 0:

@@ -33,6 +33,8 @@ from pathlib import Path
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from pact.common.errors import PactError
+
 
 def _intervals(times_ms: list[float], nominal_ms: float) -> dict[str, float]:
     gaps = np.diff(np.asarray(times_ms, dtype=float))
@@ -82,7 +84,8 @@ def timing_report(step_ms: list[float], runtime_log: list, tick_late_ms: list[fl
 
 
 class StopSignals:
-    """SIGINT / SIGTERM: the first ends the trial (release, then stop), a second stops at once."""
+    """SIGINT / SIGTERM / SIGHUP: the first ends the trial (release, then stop; before the motion,
+    an abort with nothing moved), a second stops at once."""
 
     def __init__(self) -> None:
         self.count = 0
@@ -101,6 +104,7 @@ def run(cfg: DictConfig) -> Path:
     from pact.common.layout import exported_policy, resolve_policy_path
     from pact.common.results import TrialResult, TrialSpec
     from pact.common.thresholds import policy_thresholds
+    from pact.control.command_guard import CommandGuard, GuardLimits
     from pact.control.loop import run_episode
     from pact.control.recorder import EpisodeRecorder
     from pact.control.runtime import PolicyRuntime, RuntimeConfig
@@ -119,11 +123,16 @@ def run(cfg: DictConfig) -> Path:
     gains = gain_controller_from_config(controller, thresholds.get("sigma_min"),
                                         thresholds.get("sigma_max"))
     lower, upper = (np.asarray(v) for v in fr3_joint_limits())
+    # every tick's reference and gains, bounded as in the harness (pact.control.command_guard)
+    guard = CommandGuard(GuardLimits(tuple(lower), tuple(upper),
+                                     control_hz=float(cfg.sim.control_hz)))
     config = RuntimeConfig.from_mapping(controller, delay_by_latency=False)
     spec = TrialSpec(0, bridge.direction, int(cfg.seed))
 
     stops = StopSignals()
-    previous = {s: signal.signal(s, stops) for s in (signal.SIGINT, signal.SIGTERM)}
+    # SIGHUP too: an ssh session that drops must not leave the arm running
+    previous = {s: signal.signal(s, stops) for s in (signal.SIGINT, signal.SIGTERM,
+                                                      signal.SIGHUP)}
     camera = open_camera(bridge.camera, int(cfg.sim.camera.width), int(cfg.sim.camera.height))
     policy = RemotePolicy(policy_path, int(controller["num_samples"]), int(cfg.seed),
                           bridge.inference_timeout_s,
@@ -146,6 +155,9 @@ def run(cfg: DictConfig) -> Path:
             lambda obs: policy.submit(obs.image, obs.external_torque, obs.joint_position,
                                       obs.torque_change),
             policy.denormalize, gains, lower, upper, config)
+        if stops.count:  # before connecting: nothing to release
+            raise PactError(f"pact.deploy: {stops.name} before connecting: aborted, no motion "
+                            "was started")
         robot = FrankyRobot(bridge, camera, np.asarray(cfg.sim.robot.home_q), lower, upper,
                             gains.gains_at_reset(), control_hz=float(cfg.sim.control_hz),
                             obs_hz=float(cfg.sim.obs_hz), end_reason=end_reason,
@@ -153,7 +165,7 @@ def run(cfg: DictConfig) -> Path:
         print(f"pact.deploy: {'dry run' if bridge.dry_run else 'trial'} on {bridge.host}, "
               f"policy {policy_path} (pid {policy.pid})", file=sys.stderr, flush=True)
         try:
-            run_episode(robot, runtime, spec, recorder)
+            run_episode(robot, runtime, spec, recorder, guard=guard)
         except Exception as err:  # any error: released and recorded below, then raised
             if math.isnan(robot.t0_ms):
                 raise  # refused before the motion: nothing moved, nothing to record
@@ -174,6 +186,7 @@ def run(cfg: DictConfig) -> Path:
     result = TrialResult.from_outcome(spec, robot.outcome(), runtime.summary())  # released
     result.details["inference_runtime"] = policy.runtime  # what sampled, and why
     result.details["inference_runtime_choice"] = policy.runtime_choice
+    result.details["command_guard"] = {**guard.counts, "ticks_acted": guard.ticks_acted}
     out = write_records(cfg, bridge, policy_path, robot, runtime, recorder, result, config)
     if error is not None:
         raise error
@@ -204,7 +217,9 @@ def write_records(cfg: DictConfig, bridge, policy_path: Path, robot, runtime, re
                            config.controller.dispatch_every, robot.timing["tick_wall_s"],
                            robot.timing["tick_robot_ms"])
     timing["gains_readback"] = [g.tolist() for g in robot.gains_readback]
+    timing["reference_readback"] = robot.reference_readback  # what franky held, per step
     timing["gains_ticks"] = robot.timing["gains_ticks"]
+    timing["command_success_rate"] = robot.timing["command_success_rate"]  # one per step
     atomic_write_json(out / f"timing_{stamp}.json", timing)
     print(f"pact.deploy: {len(recorder)} steps, ended by {result.failure_reason or 'duration'}, "
           f"events {dict(runtime.events)}; wrote {out}/result_{stamp}.json", file=sys.stderr)

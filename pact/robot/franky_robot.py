@@ -48,8 +48,10 @@ from typing import Any
 import numpy as np
 
 from pact.common.errors import PactError
+from pact.control.profiles import LOW_D, LOW_K
 from pact.robot import connect
 from pact.robot.config import RobotBridgeConfig
+from pact.robot.watchdog import RobotSideWatchdog
 
 FAILURE_CAUSES = ("reflex", "communication_constraint", "robot_error", "camera", "policy",
                   "operator_stop", "exception")
@@ -57,6 +59,11 @@ FAILURE_CAUSES = ("reflex", "communication_constraint", "robot_error", "camera",
 
 class RobotClockStalled(RuntimeError):
     """The robot's state stopped arriving."""
+
+
+class StoppedBeforeMotion(PactError):
+    """A stop (the operator's signal, a dead policy process) came before the motion started:
+    the trial is aborted and the arm was never commanded."""
 
 
 def robot_error_cause(message: str) -> str:
@@ -68,8 +75,8 @@ def robot_error_cause(message: str) -> str:
     return "robot_error"
 
 
-class FrankyRobot:
-    """See the module docstring."""
+class FrankyRobot(RobotSideWatchdog):
+    """See the module docstring (the watchdog: ``pact.robot.watchdog``)."""
 
     def __init__(self, cfg: RobotBridgeConfig, camera, start_q: np.ndarray,
                  joint_lower: np.ndarray, joint_upper: np.ndarray,
@@ -84,13 +91,20 @@ class FrankyRobot:
         self.joint_lower = np.asarray(joint_lower, dtype=float)
         self.joint_upper = np.asarray(joint_upper, dtype=float)
         self.initial_gains = tuple(np.asarray(g, dtype=float) for g in initial_gains)
+        self.low_gains = (np.asarray(LOW_K, dtype=float), np.asarray(LOW_D, dtype=float))
+        self._gains = self.initial_gains
+        self._armed_ms = math.nan
+        self._stalled = self._stalled_now = False
+        self._read_ms = math.nan  # robot time of this tick's joint_position() read
+        self._watchdog_ran_ms: float | None = None  # rehearsal_watchdog_probe's report
         self.end_reason, self.stop_now = end_reason, stop_now
         self.tick_ms = 1000.0 / self.control_hz
         self.motion = None
         self.timing: dict[str, list] = {"step_robot_ms": [], "tick_late_ms": [],
                                         "tick_wall_s": [], "tick_robot_ms": [],
-                                        "gains_ticks": []}
+                                        "gains_ticks": [], "command_success_rate": []}
         self.gains_readback: list[np.ndarray] = []
+        self.reference_readback: list[list[float] | None] = []  # one per step
         self.stopped_reason: str | None = None  # libfranka's / the bridge's words
         self.cause: str | None = None  # one of FAILURE_CAUSES, None while the trial runs
         self.checks: dict[str, Any] = {}
@@ -108,6 +122,11 @@ class FrankyRobot:
         try:
             self.robot.set_collision_behavior(list(cfg.torque_thresholds),
                                               list(cfg.force_thresholds))
+            self.robot.set_load(float(cfg.load_mass_kg), list(cfg.load_com_m),
+                                list(cfg.load_inertia))
+            self.robot.set_ee(list(cfg.ne_t_ee))
+            self.checks["load"] = {"mass_kg": float(cfg.load_mass_kg),
+                                   "com_m": list(cfg.load_com_m)}
         except self.franky.Exception as err:
             raise PactError(f"robot.host={cfg.host}: {type(err).__name__}: {err}") from None
 
@@ -130,15 +149,29 @@ class FrankyRobot:
                "joint_position": np.asarray(state.q, dtype=np.float32),
                "joint_velocity": np.asarray(state.dq, dtype=np.float32), "image": image}
         self.timing["step_robot_ms"].append(now)
+        # libfranka's share of commands that reached the robot in the last 100 ms: a network
+        # dropping packets shows here before the communication reflex trips
+        self.timing["command_success_rate"].append(float(state.control_command_success_rate))
         self.peak_tau = np.maximum(self.peak_tau, np.abs(tau))
         info = {"time": (now - self.t0_ms) / 1000.0, "step": self.step, "phase": -1,
                 "robot_time_ms": now}
         return obs, info
 
+    def abort_if_stopped(self, stage: str) -> None:
+        """Raise `StoppedBeforeMotion` if a stop has come (call only before the motion)."""
+        reason = self.end_reason()
+        if reason is not None:
+            self.cause, self.stopped_reason = reason[0], f"{reason[1]} {stage}"
+            raise StoppedBeforeMotion(f"pact.deploy: {reason[1]} {stage}: aborted, no motion "
+                                      "was started")
+
     def _measure_bias(self) -> tuple[np.ndarray, float]:
         """(mean tau_ext (7,), the largest joint travel in rad) over the bias window."""
+        print(f"pact.deploy: zeroing tau_ext over {self.cfg.bias_window_s:g} s at rest",
+              file=sys.stderr, flush=True)
         readings, positions, start = [], [], self._time_ms()
         while self._time_ms() - start < 1000.0 * self.cfg.bias_window_s:
+            self.abort_if_stopped("during the bias window")
             state = self._state()
             readings.append(np.asarray(state.tau_ext_hat_filtered, dtype=float))
             positions.append(np.asarray(state.q, dtype=float))
@@ -147,6 +180,7 @@ class FrankyRobot:
 
     # ------------------------------------------------------------------ the Robot protocol
     def reset(self, *, seed: int, options: dict[str, Any]) -> tuple[dict, dict]:
+        self.abort_if_stopped("before the bias window")
         self.bias, travel = self._measure_bias()
         limit = 0.5 * np.asarray(self.cfg.torque_thresholds, dtype=float)
         over = np.abs(self.bias) > limit
@@ -169,22 +203,25 @@ class FrankyRobot:
         self._commanded = np.clip(q, self.joint_lower, self.joint_upper)
         self.step, self.tick, self.stopped_reason, self.cause = 0, 0, None, None
         self.peak_tau = np.zeros(7)
-        if not self.cfg.dry_run:
-            k, d = self.initial_gains
-            self.motion = self.franky.JointImpedanceTrackingMotion(
-                stiffness=k, damping=d, lower_joint_limits=self.joint_lower,
-                upper_joint_limits=self.joint_upper,
-                gains_time_constant=self.cfg.gains_time_constant_s)
-            self.motion.set_reference(self.franky.JointReference(self._commanded))
-            self.robot.move(self.motion, asynchronous=True)
-            self.timing["gains_ticks"].append(self.read_gains().tolist())  # before any tick
+        self.abort_if_stopped("before the motion started")  # the last moment nothing has moved
         self.t0_ms = self._time_ms()
+        if not self.cfg.dry_run:
+            self._gains = self.initial_gains
+            self._arm(self.t0_ms)
+            self.timing["gains_ticks"].append(self.read_gains().tolist())  # before any tick
         self._last_frame_ms = self.t0_ms
         return self._observe()
 
     @property
     def commanded_position(self) -> np.ndarray:
         return self._commanded.copy()
+
+    def joint_position(self) -> np.ndarray:
+        """The measured q (7,) rad now: the command guard bounds each tick's reference from it
+        (the loop asks just before ``apply_tick``, whose watchdog reuses this read's time)."""
+        state = self._state()
+        self._read_ms = float(state.time.to_msec())
+        return np.asarray(state.q, dtype=float)
 
     def apply_tick(self, q_desired: np.ndarray, K: np.ndarray, D: np.ndarray) -> bool:  # noqa: N803
         q_d, k, d = (np.asarray(v, dtype=float) for v in (q_desired, K, D))
@@ -200,9 +237,18 @@ class FrankyRobot:
                 self.stopped_reason += "; a second stop signal: stopped at once"
             return True
         if self.motion is not None:
+            self._rehearsal_stall(self.last_time_ms)
+            # the robot's time of joint_position()'s read this tick, else a fresh read (after a
+            # rehearsal stall or without the guard)
+            now = self._time_ms() if self._stalled_now or math.isnan(self._read_ms) \
+                else self._read_ms
+            self._read_ms = math.nan
+            if self._watchdog(now):
+                return True
             try:
                 self.motion.set_reference(self.franky.JointReference(q_d))
                 self.motion.set_gains(self.franky.JointImpedanceGains(k, d))
+                self._gains = (k, d)
             except self.franky.Exception as err:
                 message = f"{type(err).__name__}: {err}"
                 self._end(robot_error_cause(message), message)
@@ -256,6 +302,9 @@ class FrankyRobot:
     def end_step(self, joint_target: np.ndarray) -> tuple[dict, bool, bool, dict]:
         if self.motion is not None:  # what franky held at the step's last tick (read there)
             self.gains_readback.append(np.asarray(self.timing["gains_ticks"][-1]))
+            reference = self.motion.get_reference()  # the reference franky holds, read back
+            self.reference_readback.append(
+                None if reference is None else np.asarray(reference.q, dtype=float).tolist())
         self.step += 1
         obs, info = self._observe()
         if self.step % max(1, round(self.obs_hz)) == 0:  # once a second of the robot's time
@@ -280,26 +329,40 @@ class FrankyRobot:
             "duration_s": (self.last_time_ms - self.t0_ms) / 1000.0,  # the robot may be gone
             "steps": int(self.step),
             "details": {"stopped": self.stopped_reason, "dry_run": self.cfg.dry_run,
-                        "host": self.cfg.host, **self.checks},
+                        "host": self.cfg.host, **self.checks,
+                        **({"watchdog_hold_ran_ms": self._watchdog_ran_ms - self.t0_ms}
+                           if self._watchdog_ran_ms is not None else {})},
         }
 
     # ------------------------------------------------------------------ ending
     def release(self, gain_controller, seconds: float) -> None:
-        """Hold the last valid target and slew the gains to the low profile, then end the
+        """Hold the last valid target and slew the gains to the low profile, then hold the box
+        there until the person lets go (``robot.end_hold_s``, ``letgo_*``), then end the
         motion; a second stop signal or a motion already ended cuts it short."""
         ticks = max(1, int(math.ceil(seconds * self.control_hz)))
+        hold_ticks = int(math.ceil(self.cfg.end_hold_s * self.control_hz))
+        letgo_ticks = max(1, int(math.ceil(self.cfg.letgo_s * self.control_hz)))
         if self.motion is not None:
             print(f"pact.deploy: trial ended ({self.cause or 'duration'}) after {self.step} "
                   f"steps; releasing to the low profile over {seconds} s", file=sys.stderr,
                   flush=True)
+        quiet = 0
         try:
-            for _ in range(ticks):
+            for i in range(ticks + hold_ticks):
                 if self.motion is None or not self.robot.is_in_control:
                     break
                 gain_controller.fault()
                 k, d = gain_controller.tick()
                 if self.apply_tick(self._commanded, k, d):
                     break
+                if i >= ticks:  # at the low profile: has the person let go?
+                    tau = np.asarray(self._state().tau_ext_hat_filtered, dtype=float) - self.bias
+                    quiet = quiet + 1 if np.max(np.abs(tau)) < self.cfg.letgo_torque_nm else 0
+                    if quiet >= letgo_ticks:
+                        break
+            self.checks["end_hold"] = {"let_go": quiet >= letgo_ticks,
+                                       "ticks_after_release": max(0, i + 1 - ticks)
+                                       if self.motion is not None else 0}
         finally:
             self.close()
 

@@ -171,3 +171,19 @@ def test_policy_agent_feeds_the_policy_what_its_runtime_observed_at_the_step():
     for call, step in zip(seen, range(0, 9, every), strict=True):
         np.testing.assert_allclose(call["q"], np.full(7, 0.1 * step))
         np.testing.assert_allclose(call["change"], torque_change(torques)[step])
+
+
+@pytest.mark.parametrize("latency_s, stale", [(0.047, False), (0.17, True)])
+def test_an_answer_older_than_its_inference_period_never_raises_stiffness(latency_s, stale):
+    """Issue 43: a result applied more than inference_every (4) steps after its observation
+    may lower alpha, never raise it. The samples here agree exactly (sigma 0: "be stiff")."""
+    runtime = _runtime(0.0, delay_by_latency=True, inference_latency_s=latency_s)
+    runtime.gain_controller.alpha_target = 0.2  # compliant before the answer lands
+    applied = _first_applied_step(runtime)
+    assert applied == int(np.floor(latency_s * 30.0))  # 1 step (fresh) or 5 (stale)
+    if stale:
+        assert runtime.gain_controller.alpha_target == 0.2  # kept compliant
+        assert runtime.events["stale_answer_capped"] == 1
+    else:
+        assert runtime.gain_controller.alpha_target > 0.2  # a fresh confident answer stiffens
+        assert runtime.events["stale_answer_capped"] == 0

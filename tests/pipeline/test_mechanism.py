@@ -141,7 +141,10 @@ def test_the_command_writes_the_table_the_checks_and_the_plot(tmp_path):
     assert len(result["rows"]) == 2 * 2 * 2
     assert set(result["checks"]) == {"stiff_plan_error_fails_more", "compliance_costs",
                                      "oracle_at_least_best_fixed",
-                                     "late_follower_backward_like_others"}
+                                     "late_follower_backward_like_others",
+                                     # harness v4's (issue 41)
+                                     "plan_error_can_end_trial",
+                                     "compliant_holds_after_misread"}
     assert "| wrong_0.5s@oracle |" in (run_dir / "mechanism.md").read_text()
     assert (run_dir / "mechanism.png").stat().st_size > 10_000
 

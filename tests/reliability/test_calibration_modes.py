@@ -80,7 +80,8 @@ def test_force_heuristic_calibrates_its_own_signal_on_the_same_seeds_and_evaluat
     assert results["calibration"]["sigma_max"] == pytest.approx(calibration["sigma_max"])
     trace = np.load(run / "traces" / "trial_000.npz")
     alpha = trace["alpha"]
-    assert np.abs(np.diff(alpha)).max() <= 17 * 0.005 + 1e-9  # <= 17 ticks a step, slew-limited
+    # <= 17 ticks a step, slew-limited; the trace stores alpha as float32 (about 1e-8 at 0.1)
+    assert np.abs(np.diff(alpha)).max() <= 17 * 0.005 + 1e-6
 
 
 @pytest.mark.parametrize(("exp", "written"), [

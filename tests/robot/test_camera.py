@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from waiting import WAIT_S, wait_until
 
+from pact.common.errors import PactError
 from pact.robot.camera import FrameGrabber, OpenCVCamera, RealSenseCamera, SyntheticCamera
 
 MAX_AGE_S = 0.05
@@ -310,3 +311,16 @@ def test_open_camera_passes_the_max_frame_age():
     with pytest.raises(ValueError, match=r"robot\.camera\.max_frame_age_s: =0: must be > 0"):
         RobotBridgeConfig(camera=CameraSourceConfig(max_frame_age_s=0))
     RobotBridgeConfig(camera=CameraSourceConfig(synthetic_fault="stall"))
+
+
+def test_the_realsense_is_opened_by_serial_and_a_wrong_one_names_those_found():
+    from pact.robot.camera import select_realsense_serial
+
+    assert select_realsense_serial("123", ["456", "123"]) == "123"
+    assert select_realsense_serial("", ["456"]) == "456"
+    with pytest.raises(PactError, match=r"robot.camera.serial='999'.*found: 456, 123"):
+        select_realsense_serial("999", ["456", "123"])
+    with pytest.raises(PactError, match=r"2 RealSense devices.*found: 456, 123"):
+        select_realsense_serial("", ["456", "123"])
+    with pytest.raises(PactError, match=r"0 RealSense devices.*found: none"):
+        select_realsense_serial("", [])

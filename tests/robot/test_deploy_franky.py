@@ -197,7 +197,7 @@ def test_killed_policy_ends_the_trial_holding_compliantly(tiny_policy, profiles,
     assert result["failure_reason"] == "policy" and "code -9" in result["details"]["stopped"]
     assert len(record["joint_target"]) < 5 * 30  # ended at once, long before its 20 s
     # The release held the last target while the gains slewed to the low profile.
-    assert _release_ticks(record, timing) == 500
+    _released_then_held(record, timing)
     assert np.allclose(np.asarray(timing["gains_ticks"])[-1], profiles["low"])
     _no_gain_step(timing, profiles)
 
@@ -207,6 +207,16 @@ def _release_ticks(record: dict, timing: dict) -> int:
     round(N * 500 / 30) ticks, pact.control.loop.TickSchedule; gains_ticks has one more row,
     read before the first tick)."""
     return len(timing["gains_ticks"]) - 1 - round(len(record["joint_target"]) * 500 / 30)
+
+
+def _released_then_held(record: dict, timing: dict) -> None:
+    """The end (issue 43): robot.release_s = 1 s (500 ticks) of slew to the low profile, then
+    the box held there until the person lets go (robot.letgo_s = 0.3 s quiet, 150 ticks) or
+    robot.end_hold_s = 5 s (2500 ticks) has passed; only then the stop."""
+    end_hold = timing["result"]["details"]["end_hold"]
+    assert _release_ticks(record, timing) == 500 + end_hold["ticks_after_release"]
+    held = end_hold["ticks_after_release"]
+    assert (150 <= held <= 2500) if end_hold["let_go"] else held == 2500
 
 
 def _interrupted_trial(tmp_path, policy, signals: int) -> tuple[dict, dict, str]:
@@ -234,7 +244,7 @@ def test_first_ctrl_c_releases_to_low_with_the_policy_still_answering(tiny_polic
     assert len(record["joint_target"]) < 10 * 30
     ticks = _no_gain_step(timing, profiles)  # released by the slew limiter ...
     assert np.allclose(ticks[-1], profiles["low"])  # ... all the way to the low profile
-    assert _release_ticks(record, timing) == 500  # robot.release_s = 1 s at 500 Hz
+    _released_then_held(record, timing)
 
 
 def test_second_ctrl_c_stops_at_once(tiny_policy, profiles, tmp_path):
@@ -325,3 +335,58 @@ def test_start_away_from_start_pose_is_refused(tiny_policy, tmp_path):
     with sim_server(q0=away):
         done = run_deploy(tmp_path, tiny_policy, "robot.duration_s=2")
     _refused(done, tmp_path, "refusing to start: joint 1")
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGHUP])
+def test_a_stop_during_the_bias_window_aborts_before_any_motion(tiny_policy, tmp_path, signum):
+    """Issue 43: a stop before the motion (here while tau_ext is zeroed at rest) aborts the
+    trial; no motion is started, so no episode, no tick and no gains were ever sent."""
+    with sim_server():
+        bridge = subprocess.Popen(deploy_command(tmp_path, tiny_policy, "robot.bias_window_s=3"),
+                                  cwd=ROOT, stderr=subprocess.PIPE, text=True,
+                                  start_new_session=True)
+        log = StderrLog(bridge)
+        _wait_for(log, lambda: log.count("zeroing tau_ext"), "the bias window")
+        os.killpg(bridge.pid, signum)
+        stderr = log.finish()
+    assert bridge.returncode != 0, stderr[-3000:]
+    name = signal.Signals(signum).name
+    assert f"{name} from the operator during the bias window: aborted, no motion was started" \
+        in stderr, stderr[-3000:]
+    assert "steps recorded" not in stderr and "trial ended" not in stderr
+    assert not list((tmp_path / "runs" / "deploy").glob("episode_*.zip"))
+
+
+def test_sigterm_mid_trial_releases_to_low_like_ctrl_c(tiny_policy, profiles, tmp_path):
+    with sim_server():
+        bridge, _, log = _started_trial(tmp_path, tiny_policy, start_new_session=True)
+        os.killpg(bridge.pid, signal.SIGTERM)
+        stderr = log.finish()
+    assert bridge.returncode == 0, stderr[-3000:]
+    record, _, timing, _ = outputs(tmp_path)
+    assert timing["result"]["failure_reason"] == "operator_stop"
+    assert "SIGTERM" in timing["result"]["details"]["stopped"]
+    assert np.allclose(_no_gain_step(timing, profiles)[-1], profiles["low"])
+    _released_then_held(record, timing)
+    assert "command_guard" in timing["result"]["details"]  # every tick was guarded
+
+
+def test_a_stalled_bridge_is_held_low_by_the_robot_side_watchdog(tiny_policy, profiles,
+                                                                 tmp_path):
+    """Issue 43: the Python side stops refreshing for 0.5 s (a rehearsal stall 2 s into the
+    trial); franky's control thread swaps in the low-profile hold by itself within
+    robot.watchdog_s, and the bridge ends the trial (watchdog) when it wakes."""
+    with sim_server():
+        done = run_deploy(tmp_path, tiny_policy, "robot.duration_s=6",
+                          "robot.rehearsal_stall_at_s=2", "robot.rehearsal_stall_s=0.5",
+                          "robot.rehearsal_watchdog_probe=true")
+    assert done.returncode == 0, done.stderr[-3000:]
+    _, _, timing, _ = outputs(tmp_path)
+    details = timing["result"]["details"]
+    assert timing["result"]["failure_reason"] == "watchdog", details["stopped"]
+    # the stall on the robot's clock (franky-sim runs behind real time on a loaded machine)
+    assert details["watchdog"]["gap_ms"] > details["watchdog"]["bound_ms"] == 100
+    # the hold ran on the robot side during the stall: within the bound (plus a step's re-arm
+    # period and two ticks) of the stall's start
+    stall_ms = 2000.0
+    assert stall_ms < details["watchdog_hold_ran_ms"] < stall_ms + 100 + 34 + 4

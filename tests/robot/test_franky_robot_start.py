@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from pact.common.errors import PactError
+from pact.control.profiles import LOW_K
 from pact.robot import connect
 from pact.robot.config import RobotBridgeConfig
-from pact.robot.franky_robot import FrankyRobot
+from pact.robot.franky_robot import FrankyRobot, StoppedBeforeMotion
 
 HOME = np.array([0.0, -0.625, 0.0, -2.35, 0.0, 3.296, 0.0])
 
@@ -41,6 +42,7 @@ class _State:
         return q
 
     dq = np.zeros(7)
+    control_command_success_rate = 1.0
 
     @property
     def tau_ext_hat_filtered(self):
@@ -57,6 +59,19 @@ class _Motion:
     def get_gains(self):
         return types.SimpleNamespace(stiffness=self.stiffness)
 
+    def add_reaction(self, reaction):
+        self.reaction = reaction
+
+
+class _Hold:  # franky.JointImpedanceMotion: the watchdog's hold at the low profile
+    def __init__(self, target, stiffness, damping, **_):
+        self.target, self.stiffness = np.asarray(target), np.asarray(stiffness)
+
+
+class _RelTime:  # franky.Measure.REL_TIME > t: a condition
+    def __gt__(self, seconds):
+        return ("REL_TIME >", seconds)
+
 
 class _FakeRobot:
     def __init__(self, state) -> None:
@@ -68,10 +83,19 @@ class _FakeRobot:
     def set_collision_behavior(self, *_):
         pass
 
+    def set_load(self, mass, centre, inertia):
+        self.load = (mass, list(centre), list(inertia))
+
+    def set_ee(self, ne_t_ee):
+        self.ne_t_ee = list(ne_t_ee)
+
 
 def _robot(monkeypatch, nudge_rad=0.0, bias=None, **cfg) -> tuple[FrankyRobot, _FakeRobot]:
     fake = _FakeRobot(_State(nudge_rad, np.zeros(7) if bias is None else bias))
     franky = types.SimpleNamespace(JointImpedanceTrackingMotion=_Motion,
+                                   JointImpedanceMotion=_Hold,
+                                   TorqueReaction=lambda condition, motion: (condition, motion),
+                                   Measure=types.SimpleNamespace(REL_TIME=_RelTime()),
                                    JointReference=lambda q: np.asarray(q, float),
                                    Exception=RuntimeError)
     monkeypatch.setattr(connect, "franky", franky)
@@ -95,7 +119,20 @@ def test_the_first_command_is_the_pose_after_the_bias_window(monkeypatch):
     assert np.allclose(robot.commanded_position, motion.reference)
     assert robot.checks["bias_window_travel_rad"] == pytest.approx(0.03, abs=1e-3)
     assert np.allclose(motion.stiffness, 123.0)  # the gains it was given: no step at the start
+    condition, hold = motion.reaction  # armed with the robot side's watchdog
+    assert condition == ("REL_TIME >", 0.1) and np.allclose(hold.target, motion.reference)
+    assert np.allclose(hold.stiffness, LOW_K)  # a hold at the low profile
     assert robot.timing["gains_ticks"][0] == [123.0] * 7
+    assert fake.load[0] == pytest.approx(0.101) and fake.load[1] == [0.0, 0.0, 0.01]  # the pad
+    assert fake.ne_t_ee[0] == fake.ne_t_ee[15] == 1.0
+
+
+def test_a_stop_before_the_motion_aborts_with_nothing_moved(monkeypatch):
+    robot, fake = _robot(monkeypatch)
+    robot.end_reason = lambda: ("operator_stop", "SIGINT from the operator")
+    with pytest.raises(StoppedBeforeMotion, match="before the bias window: aborted, no motion"):
+        robot.reset(seed=0, options={})
+    assert fake.moved == [] and robot.cause == "operator_stop"
 
 
 def test_a_nudge_that_ends_away_from_the_start_pose_is_refused(monkeypatch):

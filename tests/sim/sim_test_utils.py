@@ -17,10 +17,12 @@ _CACHE: dict[str, dict] = {}
 def load_configs(harness: str = "v1") -> tuple[dict, dict]:
     """(sim_cfg, human_cfg) of a harness over the typed defaults (sim/config.py), as plain dicts
     with every key, fresh copies: v1 is conf/sim/default.yaml + conf/human/v1.yaml, v2 (v3) is
-    conf/sim/v2.yaml + conf/human/v2.yaml (v3.yaml, over v2's)."""
+    conf/sim/v2.yaml + conf/human/v2.yaml (v3.yaml, over v2's), v4 conf/sim/v4.yaml (over v3's) +
+    conf/human/v3.yaml."""
     if harness not in _CACHE:
         sim_name = {"v1": "default"}.get(harness, harness)
-        sim, human = group_file("sim", sim_name), group_file("human", harness)
+        human_name = {"v4": "v3"}.get(harness, harness)  # harness v4 keeps partner v3
+        sim, human = group_file("sim", sim_name), group_file("human", human_name)
         _CACHE[harness] = (dataclasses.asdict(as_sim_config(sim)),
                            dataclasses.asdict(as_human_config(human)))
     return copy.deepcopy(_CACHE[harness][0]), copy.deepcopy(_CACHE[harness][1])

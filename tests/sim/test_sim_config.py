@@ -80,12 +80,15 @@ def former_human(name: str) -> dict:
 ADDED_SIM_KEYS_OFF = {
     "robot": {"tau_ext_noise_std": [0.0] * 7, "tau_ext_model_error_std": [0.0] * 7,
               "tau_ext_model_error_length_rad": 1.0, "tau_ext_bias_std": [0.0] * 7,
-              "tau_ext_bias_time_constant_s": 300.0, "cartesian_reflex_thresholds": None},
+              "tau_ext_bias_time_constant_s": 300.0, "cartesian_reflex_thresholds": None,
+              "command_guard": False},  # harness v4's command guard (issue 43), off
     "camera": {"noise_std": 0.0},
     "task": {"attribute_drops": False,
              # harness v3's rules (issue 29), off: v1 / v2 scoring, early stop, fixed length
              "scoring": "first_reach", "unintended_motion": "early_stop", "trial_end": "fixed",
-             "hold_window_s": 3.0},
+             "hold_window_s": 3.0,
+             # harness v4's after-reach rule's thresholds (issue 41; read only under after_reach)
+             "unintended_motion_m": 0.03, "unintended_motion_sensitivity_m": [0.05, 0.10]},
     "expert": {"force_sensor": "tau_ext"},
 }
 
