@@ -94,7 +94,7 @@ class FrankyRobot(RobotSideWatchdog):
         self.low_gains = (np.asarray(LOW_K, dtype=float), np.asarray(LOW_D, dtype=float))
         self._gains = self.initial_gains
         self._armed_ms = math.nan
-        self._stalled = self._stalled_now = False
+        self._stalled = False
         self._read_ms = math.nan  # robot time of this tick's joint_position() read
         self._watchdog_ran_ms: float | None = None  # rehearsal_watchdog_probe's report
         self.end_reason, self.stop_now = end_reason, stop_now
@@ -237,11 +237,10 @@ class FrankyRobot(RobotSideWatchdog):
                 self.stopped_reason += "; a second stop signal: stopped at once"
             return True
         if self.motion is not None:
-            self._rehearsal_stall(self.last_time_ms)
+            stalled = self._rehearsal_stall(self.last_time_ms)
             # the robot's time of joint_position()'s read this tick, else a fresh read (after a
             # rehearsal stall or without the guard)
-            now = self._time_ms() if self._stalled_now or math.isnan(self._read_ms) \
-                else self._read_ms
+            now = self._time_ms() if stalled or math.isnan(self._read_ms) else self._read_ms
             self._read_ms = math.nan
             if self._watchdog(now):
                 return True

@@ -61,9 +61,11 @@ class RobotSideWatchdog:
             self._arm(now_ms)
         return False
 
-    def _rehearsal_stall(self, now_ms: float) -> None:
+    def _rehearsal_stall(self, now_ms: float) -> bool:
+        """True when it stalled now (robot.rehearsal_stall_*: once a trial)."""
         at = self.cfg.rehearsal_stall_at_s
-        self._stalled_now = False
         if at > 0 and not self._stalled and now_ms - self.t0_ms >= 1000.0 * at:
-            self._stalled = self._stalled_now = True
+            self._stalled = True
             time.sleep(self.cfg.rehearsal_stall_s)  # the Python side stops refreshing
+            return True
+        return False
